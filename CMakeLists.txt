@@ -1,0 +1,40 @@
+cmake_minimum_required(VERSION 3.25)
+project(forkliftd VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+option(FORKLIFT_WERROR "Treat warnings as errors" OFF)
+option(FORKLIFT_BUILD_TESTS "Build the tests" ON)
+option(FORKLIFT_BUILD_BENCH "Build the benchmarks" ON)
+set(FORKLIFT_SANITIZE "" CACHE STRING "Sanitizers: '', 'address,undefined' or 'thread'")
+
+include(cmake/warnings.cmake)
+
+find_package(PkgConfig REQUIRED)
+find_package(Threads REQUIRED)
+find_package(fmt REQUIRED)
+find_package(spdlog REQUIRED)
+find_package(Eigen3 REQUIRED NO_MODULE)
+find_package(tomlplusplus REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(nlohmann_json REQUIRED)
+pkg_check_modules(GPIOD REQUIRED IMPORTED_TARGET libgpiod)
+pkg_check_modules(MODBUS REQUIRED IMPORTED_TARGET libmodbus)
+pkg_check_modules(LIBUSB REQUIRED IMPORTED_TARGET libusb-1.0)
+pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
+
+configure_file(cmake/version.hpp.in ${PROJECT_BINARY_DIR}/generated/forklift_version.hpp @ONLY)
+
+# Layers, bottom up: an arrow only points down (docs/architecture.md).
+add_subdirectory(hal)
+add_subdirectory(drivers)
+add_subdirectory(src)
+add_subdirectory(tools)
+
+if(FORKLIFT_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,16 @@
+# forklift_hal: the interfaces (include/hal/*.hpp) and the real Linux implementations (linux/).
+file(GLOB HAL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp
+     ${CMAKE_CURRENT_SOURCE_DIR}/linux/*.cpp)
+forklift_layer(forklift_hal
+  SOURCES ${HAL_SOURCES}
+  INCLUDE_DIRS ${CMAKE_CURRENT_SOURCE_DIR}/include
+  PUBLIC_LIBS Threads::Threads
+  PRIVATE_LIBS PkgConfig::SYSTEMD PkgConfig::GPIOD PkgConfig::MODBUS PkgConfig::LIBUSB util)
+
+# forklift_hal_fake: the fake-device layer (fake/). It moves frames between threads with core's
+# lock-free ring, so it sits beside core rather than under it (docs/architecture.md).
+file(GLOB HAL_FAKE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/fake/*.cpp)
+forklift_layer(forklift_hal_fake
+  SOURCES ${HAL_FAKE_SOURCES}
+  INCLUDE_DIRS ${CMAKE_CURRENT_SOURCE_DIR}/include
+  PUBLIC_LIBS forklift_hal forklift_core)

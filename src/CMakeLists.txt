@@ -1,0 +1,32 @@
+# src/ layers; headers are included as "core/x.hpp", "sim/y.hpp", ... from this folder.
+file(GLOB CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/core/*.cpp)
+forklift_layer(forklift_core
+  SOURCES ${CORE_SOURCES}
+  INCLUDE_DIRS ${CMAKE_CURRENT_SOURCE_DIR}
+  PUBLIC_LIBS forklift_hal Threads::Threads)
+
+file(GLOB ESTIMATION_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/estimation/*.cpp)
+file(GLOB CONTROL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/control/*.cpp)
+file(GLOB SAFETY_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/safety/*.cpp)
+forklift_layer(forklift_control
+  SOURCES ${ESTIMATION_SOURCES} ${CONTROL_SOURCES} ${SAFETY_SOURCES}
+  INCLUDE_DIRS ${CMAKE_CURRENT_SOURCE_DIR}
+  PUBLIC_LIBS forklift_core forklift_vehicle Eigen3::Eigen)
+
+file(GLOB SIM_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/sim/*.cpp)
+forklift_layer(forklift_sim
+  SOURCES ${SIM_SOURCES}
+  INCLUDE_DIRS ${CMAKE_CURRENT_SOURCE_DIR}
+  PUBLIC_LIBS forklift_core forklift_vehicle forklift_hal forklift_hal_fake)
+
+file(GLOB APP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/app/*.cpp)
+list(FILTER APP_SOURCES EXCLUDE REGEX ".*/main_forkliftd\\.cpp$")
+forklift_layer(forklift_app
+  SOURCES ${APP_SOURCES}
+  INCLUDE_DIRS ${CMAKE_CURRENT_SOURCE_DIR}
+  PUBLIC_LIBS forklift_control forklift_sim forklift_core forklift_hal forklift_hal_fake tomlplusplus::tomlplusplus
+              spdlog::spdlog fmt::fmt nlohmann_json::nlohmann_json)
+
+add_executable(forkliftd app/main_forkliftd.cpp)
+target_link_libraries(forkliftd PRIVATE forklift_app CLI11::CLI11)
+install(TARGETS forkliftd RUNTIME DESTINATION bin)

@@ -1,0 +1,18 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# forklift_test(NAME SOURCES... LIBS ...): one GoogleTest binary, its tests registered with ctest.
+function(forklift_test name)
+  cmake_parse_arguments(T "" "" "SOURCES;LIBS;LABELS" ${ARGN})
+  add_executable(${name} ${T_SOURCES})
+  target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest GTest::gmock GTest::gtest_main)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "${T_LABELS}"
+                       ENVIRONMENT "FORKLIFT_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
+endfunction()
+
+add_subdirectory(unit)
+add_subdirectory(integration)
+add_subdirectory(kernel)
+if(FORKLIFT_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()

@@ -1,0 +1,6 @@
+find_package(benchmark REQUIRED)
+file(GLOB BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+if(BENCH_SOURCES)
+  add_executable(forklift_bench ${BENCH_SOURCES})
+  target_link_libraries(forklift_bench PRIVATE forklift_app benchmark::benchmark benchmark::benchmark_main)
+endif()

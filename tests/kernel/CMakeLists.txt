@@ -1,0 +1,1 @@
+# SocketCAN tests inside User-Mode Linux: see tests/kernel/README.md

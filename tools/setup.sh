@@ -1,0 +1,38 @@
+#!/usr/bin/env bash
+# Installs every Debian 12 package forkliftd needs to build, test and bench-test.
+# Idempotent: packages already present are skipped by apt-get. Needs root (or sudo).
+set -euo pipefail
+
+packages=(
+  # toolchain
+  build-essential cmake ninja-build pkg-config clang clang-format clang-tidy cppcheck
+  libclang-rt-14-dev
+  # libraries
+  libspdlog-dev libfmt-dev libeigen3-dev libtomlplusplus-dev libcli11-dev nlohmann-json3-dev
+  libgpiod-dev libmodbus-dev libusb-1.0-0-dev libsystemd-dev
+  # tests and benchmarks
+  libgtest-dev libgmock-dev libbenchmark-dev libglpk-dev
+  # SocketCAN tests inside User-Mode Linux, and the DBC cross-check
+  user-mode-linux kmod iproute2 can-utils python3-canmatrix
+  # systemd unit verification
+  systemd
+)
+
+missing=()
+for p in "${packages[@]}"; do
+  if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q 'install ok installed'; then
+    missing+=("$p")
+  fi
+done
+
+if ((${#missing[@]} == 0)); then
+  echo "setup: all ${#packages[@]} packages present"
+  exit 0
+fi
+
+SUDO=""
+if [[ $(id -u) -ne 0 ]]; then SUDO=sudo; fi
+echo "setup: installing ${missing[*]}"
+export DEBIAN_FRONTEND=noninteractive
+$SUDO apt-get update -qq
+$SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
