@@ -158,9 +158,10 @@ class CounterTracker {
   [[nodiscard]] const CounterCheck* find(std::uint32_t id) const;
   void reset();
 
+  static constexpr std::size_t kCapacity = 16;  // >= message_catalog().size()
+
  private:
-  static constexpr std::size_t kMaxMessages = 16;
-  std::array<CounterCheck, kMaxMessages> checks_{};
+  std::array<CounterCheck, kCapacity> checks_{};
 };
 
 // ---- Text for tools
