@@ -1,0 +1,225 @@
+#include "app/config.hpp"
+
+#include <fmt/format.h>
+
+#include <fstream>
+#include <set>
+#include <sstream>
+#include <toml++/toml.h>
+
+namespace forklift::app {
+
+ConfigError::ConfigError(std::string file, std::uint32_t line, std::uint32_t column,
+                         const std::string& message)
+    : std::runtime_error(fmt::format("{}:{}:{}: error: {}", file, line, column, message)),
+      file_(std::move(file)),
+      line_(line),
+      column_(column) {}
+
+namespace {
+
+// One TOML table being read into a struct. Remembers which keys were read so that anything left
+// over is reported as unknown (a typo must not silently fall back to a default).
+class TableReader {
+ public:
+  TableReader(const toml::table& table, std::string name, const std::string& file)
+      : table_(table), name_(std::move(name)), file_(file) {}
+
+  template <typename T>
+  void read(const char* key, T& out) {
+    seen_.insert(key);
+    const toml::node* node = table_.get(key);
+    if (node == nullptr) return;
+    out = convert<T>(*node, key);
+  }
+
+  template <typename T>
+  void require(const char* key, T& out) {
+    if (table_.get(key) == nullptr) {
+      fail(table_.source(), fmt::format("missing required key '{}'", qualified(key)));
+    }
+    read(key, out);
+  }
+
+  // Positive, finite values (rates, timeouts, limits).
+  void read_positive(const char* key, double& out) {
+    read(key, out);
+    if (const toml::node* node = table_.get(key); node != nullptr && !(out > 0.0)) {
+      fail(node->source(), fmt::format("'{}' must be > 0", qualified(key)));
+    }
+  }
+
+  [[nodiscard]] const toml::node* node(const char* key) const { return table_.get(key); }
+  // Marks a key as known without reading it (sub-tables read by their own TableReader).
+  void known(const char* key) { seen_.insert(key); }
+
+  void reject_unknown() const {
+    for (const auto& [key, value] : table_) {
+      if (seen_.count(std::string(key.str())) == 0) {
+        fail(key.source(), fmt::format("unknown key '{}'", qualified(key.str())));
+      }
+    }
+  }
+
+  [[noreturn]] void fail(const toml::source_region& where, const std::string& message) const {
+    throw ConfigError(file_, where.begin.line == 0 ? 1 : where.begin.line,
+                      where.begin.column == 0 ? 1 : where.begin.column, message);
+  }
+
+ private:
+  [[nodiscard]] std::string qualified(std::string_view key) const {
+    return name_.empty() ? std::string(key) : fmt::format("{}.{}", name_, key);
+  }
+
+  template <typename T>
+  T convert(const toml::node& node, const char* key) const {
+    if constexpr (std::is_same_v<T, bool>) {
+      if (auto v = node.value_exact<bool>()) return *v;
+      type_error(node, key, "a boolean");
+    } else if constexpr (std::is_same_v<T, std::string>) {
+      if (auto v = node.value_exact<std::string>()) return *v;
+      type_error(node, key, "a string");
+    } else if constexpr (std::is_same_v<T, double>) {
+      if (node.is_floating_point() || node.is_integer()) return *node.value<double>();
+      type_error(node, key, "a number");
+    } else if constexpr (std::is_integral_v<T>) {
+      auto v = node.value_exact<std::int64_t>();
+      if (!v) type_error(node, key, "an integer");
+      if (*v < static_cast<std::int64_t>(std::numeric_limits<T>::min()) ||
+          static_cast<std::uint64_t>(*v) > std::numeric_limits<T>::max()) {
+        fail(node.source(), fmt::format("'{}' = {} is out of range", qualified(key), *v));
+      }
+      return static_cast<T>(*v);
+    } else if constexpr (std::is_same_v<T, std::vector<int>>) {
+      const toml::array* array = node.as_array();
+      if (array == nullptr) type_error(node, key, "an array of integers");
+      std::vector<int> out;
+      for (const toml::node& element : *array) {
+        auto v = element.value_exact<std::int64_t>();
+        if (!v || *v < 0 || *v > 4095) {
+          fail(element.source(), fmt::format("'{}' must hold CPU numbers (0..4095)", qualified(key)));
+        }
+        out.push_back(static_cast<int>(*v));
+      }
+      return out;
+    }
+  }
+
+  [[noreturn]] void type_error(const toml::node& node, const char* key, const char* wanted) const {
+    fail(node.source(), fmt::format("'{}' must be {}, not {}", qualified(key), wanted,
+                                    toml::impl::node_type_friendly_names[static_cast<int>(node.type())]));
+  }
+
+  const toml::table& table_;
+  std::string name_;
+  const std::string& file_;
+  std::set<std::string> seen_;
+};
+
+// The sub-table `name` of `parent`, or an empty table when absent. A non-table is an error.
+const toml::table& section(TableReader& parent, const char* name) {
+  static const toml::table kEmpty;
+  parent.known(name);
+  const toml::node* node = parent.node(name);
+  if (node == nullptr) return kEmpty;
+  if (!node->is_table()) parent.fail(node->source(), fmt::format("'{}' must be a table", name));
+  return *node->as_table();
+}
+
+const std::set<std::string> kLogLevels = {"trace", "debug", "info", "warn", "error", "critical",
+                                          "off"};
+
+}  // namespace
+
+Config parse_config(const std::string& text, const std::string& path) {
+  toml::table root;
+  try {
+    root = toml::parse(text, path);
+  } catch (const toml::parse_error& e) {
+    throw ConfigError(path, e.source().begin.line, e.source().begin.column,
+                      std::string(e.description()));
+  }
+
+  Config config;
+  config.path = path;
+  TableReader top(root, "", path);
+
+  TableReader loop(section(top, "loop"), "loop", path);
+  loop.read_positive("rate_hz", config.loop.rate_hz);
+  if (config.loop.rate_hz > 10000.0) {
+    loop.fail(loop.node("rate_hz")->source(), "'loop.rate_hz' must be <= 10000");
+  }
+  loop.read("realtime_priority", config.loop.realtime_priority);
+  if (config.loop.realtime_priority < 0 || config.loop.realtime_priority > 99) {
+    loop.fail(loop.node("realtime_priority")->source(), "'loop.realtime_priority' must be 0..99");
+  }
+  loop.read("cpu_affinity", config.loop.cpu_affinity);
+  loop.read("lock_memory", config.loop.lock_memory);
+  loop.reject_unknown();
+
+  TableReader log(section(top, "log"), "log", path);
+  log.read("level", config.log.level);
+  if (kLogLevels.count(config.log.level) == 0) {
+    log.fail(log.node("level")->source(),
+             fmt::format("'log.level' = \"{}\" is not one of trace, debug, info, warn, error, "
+                         "critical, off",
+                         config.log.level));
+  }
+  log.reject_unknown();
+
+  TableReader server(section(top, "command_server"), "command_server", path);
+  server.read("socket", config.command_server.socket);
+  server.read("mode", config.command_server.mode);
+  if (config.command_server.mode > 0777) {
+    server.fail(server.node("mode")->source(), "'command_server.mode' must be <= 0o777");
+  }
+  server.reject_unknown();
+
+  const toml::node* vehicle_node = root.get("vehicle");
+  if (vehicle_node == nullptr) {
+    throw ConfigError(path, 1, 1, "missing required table [vehicle]");
+  }
+  TableReader vehicle(section(top, "vehicle"), "vehicle", path);
+  vehicle.require("can", config.vehicle.can);
+  if (config.vehicle.can != "sim:truck" && config.vehicle.can.rfind("socketcan:", 0) != 0) {
+    vehicle.fail(vehicle.node("can")->source(),
+                 fmt::format("'vehicle.can' = \"{}\": expected \"sim:truck\" or "
+                             "\"socketcan:IFACE\"",
+                             config.vehicle.can));
+  }
+  if (config.vehicle.can == "socketcan:") {
+    vehicle.fail(vehicle.node("can")->source(), "'vehicle.can' names no interface");
+  }
+  vehicle.read_positive("wheelbase_m", config.vehicle.wheelbase_m);
+  vehicle.read_positive("feedback_timeout_s", config.vehicle.feedback_timeout_s);
+  vehicle.read_positive("max_speed_mps", config.vehicle.max_speed_mps);
+  vehicle.read_positive("max_steer_deg", config.vehicle.max_steer_deg);
+  vehicle.read_positive("max_lift_mps", config.vehicle.max_lift_mps);
+  vehicle.read_positive("max_tilt_deg", config.vehicle.max_tilt_deg);
+  vehicle.read_positive("stop_decel_mps2", config.vehicle.stop_decel_mps2);
+  vehicle.read_positive("shutdown_timeout_s", config.vehicle.shutdown_timeout_s);
+  vehicle.reject_unknown();
+
+  TableReader sim(section(top, "sim_truck"), "sim_truck", path);
+  sim.read("seed", config.sim_truck.seed);
+  sim.read_positive("rate_hz", config.sim_truck.rate_hz);
+  sim.reject_unknown();
+
+  TableReader bench(section(top, "bench"), "bench", path);
+  bench.read_positive("default_duration_s", config.bench.default_duration_s);
+  bench.read_positive("max_duration_s", config.bench.max_duration_s);
+  bench.reject_unknown();
+
+  top.reject_unknown();
+  return config;
+}
+
+Config load_config(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw ConfigError(path, 1, 1, "cannot open the configuration file");
+  std::stringstream buffer;
+  buffer << in.rdbuf();
+  return parse_config(buffer.str(), path);
+}
+
+}  // namespace forklift::app

@@ -1,0 +1,81 @@
+#pragma once
+// forkliftd's configuration: TOML (toml++) read into typed structs and validated. Every problem is
+// reported as "FILE:LINE:COLUMN: error: MESSAGE" (CONTRACTS.md) through ConfigError; the daemon
+// prints it and exits 2.
+#include <cstdint>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace forklift::app {
+
+class ConfigError : public std::runtime_error {
+ public:
+  ConfigError(std::string file, std::uint32_t line, std::uint32_t column, const std::string& message);
+  [[nodiscard]] const std::string& file() const { return file_; }
+  [[nodiscard]] std::uint32_t line() const { return line_; }
+  [[nodiscard]] std::uint32_t column() const { return column_; }
+
+ private:
+  std::string file_;
+  std::uint32_t line_;
+  std::uint32_t column_;
+};
+
+struct LoopSection {
+  double rate_hz = 100.0;
+  int realtime_priority = 0;  // 0 = stay SCHED_OTHER; 1..99 = ask for SCHED_FIFO
+  std::vector<int> cpu_affinity;
+  bool lock_memory = false;
+};
+
+struct LogSection {
+  std::string level = "info";  // trace, debug, info, warn, error, critical, off
+};
+
+struct CommandServerSection {
+  // "auto": $FORKLIFTD_SOCKET, else /run/forkliftd/forkliftd.sock when /run/forkliftd is writable,
+  // else $XDG_RUNTIME_DIR/forkliftd.sock, else /tmp/forkliftd-UID.sock (the same search as
+  // forkliftctl's, so both find each other without flags).
+  std::string socket = "auto";
+  std::uint32_t mode = 0660;
+};
+
+struct VehicleSection {
+  std::string can;                   // device URL: "sim:truck" or "socketcan:can0" (required)
+  double wheelbase_m = 1.6;          // drive axle to steered axle, for odometry
+  double feedback_timeout_s = 0.1;   // no wheel report for this long -> controlled stop
+  double max_speed_mps = 1.5;        // bench and mission speed limit
+  double max_steer_deg = 70.0;
+  double max_lift_mps = 0.3;
+  double max_tilt_deg = 8.0;
+  double stop_decel_mps2 = 1.0;      // requested deceleration for a controlled stop
+  double shutdown_timeout_s = 5.0;   // --run-for / SIGTERM: longest wait for standstill
+};
+
+struct SimTruckSection {
+  std::uint64_t seed = 1;
+  double rate_hz = 200.0;  // gateway + model step rate on the simulation thread
+};
+
+struct BenchSection {
+  double default_duration_s = 1.0;  // jog/mast without --for
+  double max_duration_s = 30.0;
+};
+
+struct Config {
+  std::string path;
+  LoopSection loop;
+  LogSection log;
+  CommandServerSection command_server;
+  VehicleSection vehicle;
+  SimTruckSection sim_truck;
+  BenchSection bench;
+};
+
+// Reads and validates a configuration file. Throws ConfigError.
+Config load_config(const std::string& path);
+// Same, from text already in memory; `path` is used in messages only.
+Config parse_config(const std::string& text, const std::string& path);
+
+}  // namespace forklift::app

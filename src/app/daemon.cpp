@@ -1,0 +1,225 @@
+#include "app/daemon.hpp"
+
+#include <signal.h>
+#include <spdlog/spdlog.h>
+
+#include <cmath>
+#include <cstdio>
+#include <ctime>
+#include <fstream>
+#include <iostream>
+
+#include "app/command_server.hpp"
+#include "app/control_loop.hpp"
+#include "app/device_factory.hpp"
+#include "app/logging.hpp"
+#include "app/status_json.hpp"
+#include "core/loop_executor.hpp"
+#include "hal/linux/sd_notifier.hpp"
+
+namespace forklift::app {
+
+namespace {
+
+constexpr double kDegToRad = M_PI / 180.0;
+
+ControlLoopParams loop_params(const Config& c) {
+  ControlLoopParams p;
+  p.limits.max_speed_mps = c.vehicle.max_speed_mps;
+  p.limits.max_steer_rad = c.vehicle.max_steer_deg * kDegToRad;
+  p.limits.max_lift_mps = c.vehicle.max_lift_mps;
+  p.limits.max_tilt_rad = c.vehicle.max_tilt_deg * kDegToRad;
+  p.limits.max_duration_s = c.bench.max_duration_s;
+  p.wheelbase_m = c.vehicle.wheelbase_m;
+  p.feedback_timeout_s = c.vehicle.feedback_timeout_s;
+  p.shutdown_timeout_s = c.vehicle.shutdown_timeout_s;
+  return p;
+}
+
+double monotonic_s() {
+  timespec ts{};
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<double>(ts.tv_sec) + static_cast<double>(ts.tv_nsec) * 1e-9;
+}
+
+// Parses one bench command request into an operator command. Throws std::invalid_argument.
+control::OperatorCommand operator_command(const nlohmann::json& r, const BenchSection& bench) {
+  const auto number = [&](const char* key) -> std::optional<double> {
+    if (!r.contains(key)) return std::nullopt;
+    if (!r[key].is_number()) throw std::invalid_argument(std::string("'") + key + "' must be a number");
+    const double v = r[key].get<double>();
+    if (!std::isfinite(v)) throw std::invalid_argument(std::string("'") + key + "' must be finite");
+    return v;
+  };
+  control::OperatorCommand c;
+  const std::string cmd = r["cmd"].get<std::string>();
+  const double duration = number("for_s").value_or(bench.default_duration_s);
+  if (duration <= 0.0 || duration > bench.max_duration_s) {
+    throw std::invalid_argument("'for_s' must be in (0, " + std::to_string(bench.max_duration_s) +
+                                "] s");
+  }
+  c.duration_s = duration;
+  if (cmd == "jog") {
+    c.kind = control::OperatorCommand::Kind::kJog;
+    const auto speed = number("speed_mps");
+    const auto steer = number("steer_deg");
+    if (!speed || !steer) throw std::invalid_argument("jog needs speed_mps and steer_deg");
+    c.speed_mps = *speed;
+    c.steer_rad = *steer * kDegToRad;
+  } else if (cmd == "mast") {
+    c.kind = control::OperatorCommand::Kind::kMast;
+    if (auto lift = number("lift_mps")) {
+      c.has_lift = true;
+      c.lift_mps = *lift;
+    }
+    if (auto tilt = number("tilt_deg")) {
+      c.has_tilt = true;
+      c.tilt_rad = *tilt * kDegToRad;
+    }
+    if (!c.has_lift && !c.has_tilt) throw std::invalid_argument("mast needs lift_mps or tilt_deg");
+  } else {
+    c.kind = control::OperatorCommand::Kind::kStop;
+  }
+  return c;
+}
+
+void write_stats_json(const std::string& path, const core::LoopStatsSnapshot& stats) {
+  std::ofstream out(path);
+  if (!out) throw std::runtime_error("cannot write " + path);
+  out << loop_stats_to_json(stats).dump(2) << '\n';
+  if (!out) throw std::runtime_error("writing " + path + " failed");
+}
+
+void print_stats(const core::LoopStatsSnapshot& s) {
+  std::cout << fmt::format(
+      "loop: {} cycles at {:.0f} us, {} overruns, {} skipped, {} loop heap allocations\n"
+      "wake lateness us: p50 {:.1f} p99 {:.1f} max {:.1f} mean {:.1f}\n"
+      "exec us:          p50 {:.1f} p99 {:.1f} max {:.1f} mean {:.1f}\n",
+      s.cycles, s.period_us, s.overruns, s.skipped_cycles, s.loop_heap_allocations,
+      s.wake_lateness_us.p50, s.wake_lateness_us.p99, s.wake_lateness_us.max,
+      s.wake_lateness_us.mean, s.exec_us.p50, s.exec_us.p99, s.exec_us.max, s.exec_us.mean);
+}
+
+}  // namespace
+
+Daemon::Daemon(Config config) : config_(std::move(config)) {}
+
+int Daemon::run(std::optional<double> run_for_s, const std::string& stats_json_path) {
+  // Signals are taken synchronously by this thread (sigtimedwait); every thread started from here
+  // on inherits the blocked mask, so none is interrupted by them.
+  sigset_t signals;
+  sigemptyset(&signals);
+  sigaddset(&signals, SIGINT);
+  sigaddset(&signals, SIGTERM);
+  sigaddset(&signals, SIGPIPE);
+  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+
+  const double started_s = monotonic_s();
+  Devices devices = build_devices(config_);
+  core::EventLog loop_log;
+  vehicle::VehicleLink link(*devices.vehicle_can);
+  ControlLoop control(link, loop_params(config_), loop_log);
+
+  std::vector<core::EventLog*> logs{&loop_log};
+  if (devices.sim) logs.push_back(&devices.sim->log());
+  LogPump pump(logs);
+
+  core::LoopConfig loop_config;
+  loop_config.rate_hz = config_.loop.rate_hz;
+  loop_config.rt.realtime_priority = config_.loop.realtime_priority;
+  loop_config.rt.cpu_affinity = config_.loop.cpu_affinity;
+  loop_config.rt.lock_memory = config_.loop.lock_memory;
+  core::LoopExecutor executor(loop_config);
+
+  if (devices.sim) devices.sim->start();
+  const core::RtReport rt = executor.start(
+      [&control](const core::Tick& tick) { control.step(tick.wake_s, tick.cycle); });
+  spdlog::info("loop at {:.0f} Hz; SCHED_FIFO {} (priority {}), affinity {}, memory locked {}, "
+               "PREEMPT_RT {}",
+               config_.loop.rate_hz, rt.fifo_obtained ? "obtained" : "not used", rt.priority,
+               rt.affinity_obtained ? "set" : "not set", rt.memory_locked, rt.preempt_rt);
+  if (!rt.detail.empty()) spdlog::info("real-time setup: {}", rt.detail);
+
+  const std::string socket_path = config_.command_server.socket == "auto"
+                                      ? default_socket_path(SocketSide::kServer)
+                                      : config_.command_server.socket;
+  const StatusContext context{config_, devices, rt, started_s};
+  CommandServer server(socket_path, config_.command_server.mode,
+                       [&](const nlohmann::json& request) -> nlohmann::json {
+                         const std::string cmd = request["cmd"].get<std::string>();
+                         if (cmd == "status") {
+                           return {{"ok", true},
+                                   {"status", status_to_json(context, control.read_status(),
+                                                             executor.stats())}};
+                         }
+                         if (cmd == "jog" || cmd == "mast" || cmd == "stop") {
+                           if (!control.push_command(operator_command(request, config_.bench))) {
+                             return {{"ok", false}, {"error", "command queue full, try again"}};
+                           }
+                           return {{"ok", true}};
+                         }
+                         if (cmd == "sim_fault") {
+                           if (!devices.sim) {
+                             return {{"ok", false}, {"error", "no simulated devices configured"}};
+                           }
+                           return devices.sim->apply_fault(request);
+                         }
+                         return {{"ok", false}, {"error", "unknown command '" + cmd + "'"}};
+                       });
+  spdlog::info("forkliftd {} serving on {}", config_.path, server.path());
+
+  hal::SdNotifier notifier;
+  const double watchdog_s = notifier.watchdog_interval_s();
+  double next_ping_s = monotonic_s();
+  std::uint64_t last_heartbeat = 0;
+  bool ready_sent = false;
+  bool stopping = false;
+  int exit_code = 0;
+
+  for (;;) {
+    timespec wait{0, 20'000'000};
+    const int sig = sigtimedwait(&signals, nullptr, &wait);
+    const double now = monotonic_s();
+    if ((sig == SIGINT || sig == SIGTERM) && !stopping) {
+      spdlog::info("signal {}: stopping the truck", sig);
+      stopping = true;
+      notifier.stopping();
+      control.request_shutdown();
+    }
+    if (run_for_s && now - started_s >= *run_for_s && !stopping) {
+      spdlog::info("--run-for {:.1f} s elapsed: stopping the truck", *run_for_s);
+      stopping = true;
+      notifier.stopping();
+      control.request_shutdown();
+    }
+    const std::uint64_t heartbeat = executor.heartbeat();
+    if (!ready_sent && heartbeat >= 10) {
+      notifier.ready();
+      notifier.status("running");
+      ready_sent = true;
+    }
+    // The watchdog is fed only while the loop makes progress: a hung loop lets systemd kill us.
+    if (watchdog_s > 0.0 && now >= next_ping_s && heartbeat != last_heartbeat) {
+      notifier.watchdog();
+      last_heartbeat = heartbeat;
+      next_ping_s = now + watchdog_s / 2.0;
+    }
+    if (control.stopped()) break;
+    if (!executor.running()) {
+      spdlog::error("the loop thread ended unexpectedly");
+      exit_code = 1;
+      break;
+    }
+  }
+  executor.request_stop();
+  executor.join();
+  if (devices.sim) devices.sim->stop();
+
+  const core::LoopStatsSnapshot stats = executor.final_stats();
+  print_stats(stats);
+  if (!stats_json_path.empty()) write_stats_json(stats_json_path, stats);
+  spdlog::info("forkliftd stopped cleanly");
+  return exit_code;
+}
+
+}  // namespace forklift::app

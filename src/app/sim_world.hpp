@@ -1,0 +1,63 @@
+#pragma once
+// The simulated devices of a configuration (URLs "sim:NAME"), as they would exist outside the
+// daemon: the truck's drive-by-wire gateway and model on the other end of an in-process fake CAN
+// bus, stepped by their own fixed-rate thread. The daemon talks to them only through the HAL
+// endpoint vehicle_bus(), exactly as it talks to a real truck over SocketCAN.
+#include <memory>
+#include <nlohmann/json.hpp>
+
+#include "app/config.hpp"
+#include "core/event_log.hpp"
+#include "core/loop_executor.hpp"
+#include "core/triple_buffer.hpp"
+#include "hal/clock.hpp"
+#include "hal/fake/fake_can_bus.hpp"
+#include "sim/dbw_gateway.hpp"
+#include "sim/forklift_model.hpp"
+
+namespace forklift::app {
+
+// What the simulation thread publishes for status readers.
+struct SimTruckSnapshot {
+  sim::ForkliftState truck{};
+  sim::DbwGatewayStatus gateway{};
+};
+
+class SimWorld {
+ public:
+  explicit SimWorld(const Config& config);
+  ~SimWorld();
+  SimWorld(const SimWorld&) = delete;
+  SimWorld& operator=(const SimWorld&) = delete;
+
+  // The daemon's endpoint on the fake vehicle bus.
+  hal::CanBus& vehicle_bus() { return *daemon_endpoint_; }
+  core::EventLog& log() { return log_; }
+
+  void start();
+  void stop();
+
+  // Fault injection from the command server: {"endpoint": "forkliftd"|"truck"|"bus", "drop": p,
+  // "delay_s": s, "corrupt": p, "stuck": b, "bus_off": b, "clear": true, "estop": b,
+  // "override": b, "manual": b, "actuator_fault": b}. Returns the server's answer.
+  nlohmann::json apply_fault(const nlohmann::json& request);
+  // Ground truth of the simulated truck (one reader thread: the command server).
+  nlohmann::json status_json();
+
+ private:
+  void step(double now_s);
+
+  hal::MonotonicClock clock_;
+  hal::FakeCanBus bus_;
+  std::unique_ptr<hal::CanBus> daemon_endpoint_;
+  std::unique_ptr<hal::CanBus> truck_endpoint_;
+  sim::ForkliftModel model_;
+  sim::DbwGateway gateway_;
+  core::EventLog log_;
+  core::TripleBuffer<SimTruckSnapshot> snapshot_;
+  core::LoopExecutor executor_;
+  vehicle::Mode last_mode_ = vehicle::Mode::kReady;
+  bool started_ = false;
+};
+
+}  // namespace forklift::app

@@ -1,0 +1,119 @@
+#include "app/status_json.hpp"
+
+#include <cmath>
+#include <ctime>
+
+#include "forklift_version.hpp"
+
+namespace forklift::app {
+
+namespace {
+
+constexpr double kRadToDeg = 180.0 / M_PI;
+
+nlohmann::json summary(const core::StatSummary& s) {
+  return {{"p50", s.p50}, {"p99", s.p99}, {"max", s.max},
+          {"min", s.min}, {"mean", s.mean}, {"stddev", s.stddev}, {"count", s.count}};
+}
+
+nlohmann::json histogram(const std::array<std::uint64_t, core::LatencyHistogram::kBucketCount>& h) {
+  nlohmann::json buckets = nlohmann::json::array();
+  for (std::size_t i = 0; i < h.size(); ++i) {
+    const double upper = core::LatencyHistogram::upper_bound_us(i);
+    buckets.push_back({{"le_us", std::isfinite(upper) ? nlohmann::json(upper) : nlohmann::json("inf")},
+                       {"count", h[i]}});
+  }
+  return buckets;
+}
+
+double monotonic_s() {
+  timespec ts{};
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<double>(ts.tv_sec) + static_cast<double>(ts.tv_nsec) * 1e-9;
+}
+
+}  // namespace
+
+nlohmann::json loop_stats_to_json(const core::LoopStatsSnapshot& s) {
+  return {{"cycles", s.cycles},
+          {"period_us", s.period_us},
+          {"overruns", s.overruns},
+          {"skipped_cycles", s.skipped_cycles},
+          {"loop_heap_allocations", s.loop_heap_allocations},
+          {"wake_lateness_us", summary(s.wake_lateness_us)},
+          {"exec_us", summary(s.exec_us)},
+          {"wake_lateness_histogram", histogram(s.lateness_histogram)},
+          {"exec_histogram", histogram(s.exec_histogram)}};
+}
+
+nlohmann::json status_to_json(const StatusContext& ctx, const LoopStatus& st,
+                              const core::LoopStatsSnapshot& stats) {
+  const double now = monotonic_s();
+  const vehicle::VehicleFeedback& fb = st.feedback;
+  nlohmann::json loop = loop_stats_to_json(stats);
+  loop.erase("wake_lateness_histogram");
+  loop.erase("exec_histogram");
+  loop["rate_hz"] = ctx.config.loop.rate_hz;
+  loop["rt"] = {{"fifo_requested", ctx.rt.fifo_requested}, {"fifo_obtained", ctx.rt.fifo_obtained},
+                {"priority", ctx.rt.priority},           {"affinity_obtained", ctx.rt.affinity_obtained},
+                {"cpus", ctx.rt.cpus},                   {"memory_locked", ctx.rt.memory_locked},
+                {"preempt_rt", ctx.rt.preempt_rt}};
+
+  nlohmann::json out;
+  out["daemon"] = {{"version", kVersion},
+                   {"config", ctx.config.path},
+                   {"phase", to_string(st.phase)},
+                   {"hold", to_string(st.hold)},
+                   {"uptime_s", now - ctx.started_s}};
+  out["loop"] = loop;
+  out["vehicle"] = {
+      {"mode", vehicle::to_string(fb.system.mode)},
+      {"reason", vehicle::to_string(fb.system.reason)},
+      {"estop", fb.system.estop},
+      {"override_active", fb.system.override_active},
+      {"override_latched", fb.system.override_latched},
+      {"enabled", st.enable_sent},
+      {"speed_mps", fb.wheel.speed_mps},
+      {"encoder_ticks", fb.wheel.encoder_ticks},
+      {"steer_deg", fb.steering.angle_rad * kRadToDeg},
+      {"steer_cmd_deg", fb.steering.commanded_angle_rad * kRadToDeg},
+      {"yaw_rate_radps", fb.yaw.yaw_rate_radps},
+      {"mast_height_m", fb.mast.height_m},
+      {"mast_tilt_deg", fb.mast.tilt_angle_rad * kRadToDeg},
+      {"lift_mps", fb.mast.lift_velocity_mps},
+      {"last_command_age_s", fb.system.last_command_age_s},
+      {"feedback_age_s", fb.wheel_rx_s > 0.0 ? now - fb.wheel_rx_s : -1.0},
+      {"odometry",
+       {{"x_m", st.odometry.x_m},
+        {"y_m", st.odometry.y_m},
+        {"yaw_deg", st.odometry.yaw_rad * kRadToDeg},
+        {"distance_m", st.odometry_distance_m}}}};
+  out["command"] = {{"jog_remaining_s", st.jog_remaining_s},
+                    {"speed_mps", st.setpoint.motion ? st.setpoint.speed_mps : 0.0},
+                    {"steer_deg", st.setpoint.steer_rad * kRadToDeg},
+                    {"lift_mps", st.setpoint.lift_mps},
+                    {"tilt_deg", st.setpoint.tilt_rad * kRadToDeg},
+                    {"operator_commands", st.operator_commands},
+                    {"dropped", st.commands_dropped}};
+  const vehicle::LinkHealth& h = st.health;
+  out["devices"]["vehicle_can"] = {{"url", ctx.config.vehicle.can},
+                                   {"tx_frames", st.bus.tx_frames},
+                                   {"rx_frames", st.bus.rx_frames},
+                                   {"tx_dropped", st.bus.tx_dropped},
+                                   {"rx_dropped", st.bus.rx_dropped},
+                                   {"error_events", st.bus.error_events},
+                                   {"bus_off", st.bus.bus_off || h.bus_off},
+                                   {"accepted", h.accepted},
+                                   {"bad_crc", h.bad_crc},
+                                   {"wrong_length", h.wrong_length},
+                                   {"out_of_range", h.out_of_range},
+                                   {"unknown_id", h.unknown_id},
+                                   {"repeated_counter", h.repeated_counter},
+                                   {"lost_frames", h.lost_frames},
+                                   {"foreign_commands", h.foreign_commands},
+                                   {"tx_failed", h.tx_failed}};
+  if (ctx.devices.sim) out["sim"] = ctx.devices.sim->status_json();
+  return out;
+}
+
+}  // namespace forklift::app

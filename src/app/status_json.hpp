@@ -1,0 +1,26 @@
+#pragma once
+// The status the command server returns and the statistics file --stats-json writes.
+#include <nlohmann/json.hpp>
+
+#include "app/config.hpp"
+#include "app/control_loop.hpp"
+#include "app/device_factory.hpp"
+#include "core/loop_stats.hpp"
+#include "core/rt_setup.hpp"
+
+namespace forklift::app {
+
+struct StatusContext {
+  const Config& config;
+  Devices& devices;
+  const core::RtReport& rt;
+  double started_s;
+};
+
+// CONTRACTS.md --stats-json fields, plus mean/min/stddev and the histograms.
+nlohmann::json loop_stats_to_json(const core::LoopStatsSnapshot& stats);
+// `forkliftctl status --json`: daemon, loop, vehicle (with odometry), command, devices, sim.
+nlohmann::json status_to_json(const StatusContext& context, const LoopStatus& status,
+                              const core::LoopStatsSnapshot& stats);
+
+}  // namespace forklift::app

@@ -1,0 +1,43 @@
+#pragma once
+// Dead reckoning of the vehicle-frame origin (below the tine heel, on the fixed drive axle) in
+// the site frame, from wheel speed and the measured rear steering angle. The drive axle does not
+// slip sideways, so the origin moves along the vehicle x axis and the yaw rate is
+// v * tan(steer) / wheelbase (positive steer turns left when driving forward, as in
+// vehicle/messages.hpp). Pure: the caller feeds stamped measurements.
+#include <cstdint>
+
+namespace forklift::estimation {
+
+struct Pose2 {
+  double x_m = 0.0;
+  double y_m = 0.0;
+  double yaw_rad = 0.0;
+};
+
+class Odometry {
+ public:
+  explicit Odometry(double wheelbase_m) : wheelbase_m_(wheelbase_m) {}
+
+  // One wheel-speed sample taken at stamp_s, with the latest steering angle. The first sample
+  // only sets the time base. Samples out of order or more than max_gap_s apart are not integrated
+  // (the gap is counted) so a feedback outage cannot turn into a jump.
+  void update(double stamp_s, double speed_mps, double steer_rad);
+  void reset(const Pose2& pose);
+
+  [[nodiscard]] const Pose2& pose() const { return pose_; }
+  [[nodiscard]] double distance_m() const { return distance_m_; }  // path length travelled
+  [[nodiscard]] std::uint64_t gaps() const { return gaps_; }
+
+  static constexpr double kMaxGapS = 0.25;
+
+ private:
+  double wheelbase_m_;
+  Pose2 pose_{};
+  double distance_m_ = 0.0;
+  double last_stamp_s_ = 0.0;
+  double last_speed_mps_ = 0.0;
+  bool started_ = false;
+  std::uint64_t gaps_ = 0;
+};
+
+}  // namespace forklift::estimation

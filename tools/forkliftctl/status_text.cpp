@@ -1,0 +1,69 @@
+#include "forkliftctl/status_text.hpp"
+
+#include <fmt/format.h>
+
+namespace forkliftctl {
+
+namespace {
+double num(const nlohmann::json& j, const char* key) {
+  return j.contains(key) && j[key].is_number() ? j[key].get<double>() : 0.0;
+}
+std::string str(const nlohmann::json& j, const char* key) {
+  return j.contains(key) && j[key].is_string() ? j[key].get<std::string>() : "?";
+}
+}  // namespace
+
+std::string status_text(const nlohmann::json& s) {
+  std::string out;
+  const auto& d = s.value("daemon", nlohmann::json::object());
+  const auto& l = s.value("loop", nlohmann::json::object());
+  const auto& v = s.value("vehicle", nlohmann::json::object());
+  const auto& c = s.value("command", nlohmann::json::object());
+  out += fmt::format("forkliftd {}  phase {}  hold: {}  up {:.1f} s\n", str(d, "version"),
+                     str(d, "phase"), str(d, "hold"), num(d, "uptime_s"));
+  const auto& wl = l.value("wake_lateness_us", nlohmann::json::object());
+  const auto& ex = l.value("exec_us", nlohmann::json::object());
+  out += fmt::format(
+      "loop      {:.0f} Hz  cycles {:.0f}  overruns {:.0f}  skipped {:.0f}  loop allocations {:.0f}\n",
+      num(l, "rate_hz"), num(l, "cycles"), num(l, "overruns"), num(l, "skipped_cycles"),
+      num(l, "loop_heap_allocations"));
+  out += fmt::format("          wake lateness p50 {:.0f} p99 {:.0f} max {:.0f} us   exec p50 {:.0f} "
+                     "p99 {:.0f} max {:.0f} us\n",
+                     num(wl, "p50"), num(wl, "p99"), num(wl, "max"), num(ex, "p50"), num(ex, "p99"),
+                     num(ex, "max"));
+  out += fmt::format("truck     mode {}  reason {}  enabled {}  e-stop {}  override {}\n",
+                     str(v, "mode"), str(v, "reason"), v.value("enabled", false),
+                     v.value("estop", false), v.value("override_active", false));
+  out += fmt::format("          speed {:+.3f} m/s  steer {:+.1f} deg  yaw rate {:+.3f} rad/s  "
+                     "feedback age {:.3f} s\n",
+                     num(v, "speed_mps"), num(v, "steer_deg"), num(v, "yaw_rate_radps"),
+                     num(v, "feedback_age_s"));
+  out += fmt::format("          mast {:.3f} m  tilt {:+.1f} deg\n", num(v, "mast_height_m"),
+                     num(v, "mast_tilt_deg"));
+  const auto& o = v.value("odometry", nlohmann::json::object());
+  out += fmt::format("odometry  x {:+.3f} m  y {:+.3f} m  yaw {:+.1f} deg  travelled {:.3f} m\n",
+                     num(o, "x_m"), num(o, "y_m"), num(o, "yaw_deg"), num(o, "distance_m"));
+  out += fmt::format("command   jog {:.1f} s left  speed {:+.2f} m/s  steer {:+.1f} deg  lift "
+                     "{:+.2f} m/s  tilt {:+.1f} deg\n",
+                     num(c, "jog_remaining_s"), num(c, "speed_mps"), num(c, "steer_deg"),
+                     num(c, "lift_mps"), num(c, "tilt_deg"));
+  for (const auto& [name, dev] : s.value("devices", nlohmann::json::object()).items()) {
+    out += fmt::format(
+        "device    {} ({}): tx {:.0f} rx {:.0f} accepted {:.0f}  rejected: crc {:.0f} counter "
+        "{:.0f} length {:.0f} range {:.0f} id {:.0f}  lost {:.0f}  tx failed {:.0f}  bus-off {}\n",
+        name, str(dev, "url"), num(dev, "tx_frames"), num(dev, "rx_frames"), num(dev, "accepted"),
+        num(dev, "bad_crc"), num(dev, "repeated_counter"), num(dev, "wrong_length"),
+        num(dev, "out_of_range"), num(dev, "unknown_id"), num(dev, "lost_frames"),
+        num(dev, "tx_failed"), dev.value("bus_off", false));
+  }
+  if (s.contains("sim") && s["sim"].contains("truck")) {
+    const auto& t = s["sim"]["truck"];
+    out += fmt::format("sim truck x {:+.3f} m  y {:+.3f} m  yaw {:+.1f} deg  speed {:+.3f} m/s  "
+                       "mode {}  reason {}\n",
+                       num(t, "x_m"), num(t, "y_m"), num(t, "yaw_deg"), num(t, "speed_mps"),
+                       str(t, "mode"), str(t, "reason"));
+  }
+  return out;
+}
+
+}  // namespace forkliftctl
