@@ -3,17 +3,25 @@
 // two indices live on their own cache lines, and each side caches the other's index so the common
 // case touches only its own line (the rigtorp/SPSCQueue design). A push into a full ring fails and
 // is counted instead of blocking: the producer is usually the loop thread.
+//
+// Memory ordering (valid on weak models such as aarch64, not only x86): the producer writes a slot
+// and then release-stores head_; the consumer acquire-loads head_ before reading the slot, so it
+// sees the whole element. The consumer reads (moves out of) a slot and then release-stores tail_;
+// the producer acquire-loads tail_ before overwriting that slot, so the overwrite cannot race with
+// the read. Each side loads its own index relaxed because only it writes that index. The indices
+// count up without wrapping at Capacity (a power of two divides 2^64), so full is head - tail ==
+// Capacity and all Capacity slots are usable.
 #include <array>
 #include <atomic>
 #include <cstddef>
 #include <cstdint>
-#include <new>
 #include <optional>
 #include <type_traits>
+#include <utility>
+
+#include "core/cache_line.hpp"
 
 namespace forklift::core {
-
-inline constexpr std::size_t kCacheLine = 64;
 
 template <typename T, std::size_t Capacity>
 class SpscRing {
@@ -24,17 +32,18 @@ class SpscRing {
 
  public:
   // Producer side. Returns false (and counts a drop) when the ring is full.
-  bool try_push(const T& value) noexcept {
-    const std::size_t head = head_.load(std::memory_order_relaxed);
-    if (head - tail_cache_ == Capacity) {
-      tail_cache_ = tail_.load(std::memory_order_acquire);
-      if (head - tail_cache_ == Capacity) {
-        dropped_.fetch_add(1, std::memory_order_relaxed);
-        return false;
-      }
-    }
-    slots_[head & kMask] = value;
-    head_.store(head + 1, std::memory_order_release);
+  bool try_push(const T& value) noexcept requires std::is_nothrow_copy_assignable_v<T> {
+    T* slot = claim();
+    if (slot == nullptr) return false;
+    *slot = value;
+    commit();
+    return true;
+  }
+  bool try_push(T&& value) noexcept {
+    T* slot = claim();
+    if (slot == nullptr) return false;
+    *slot = std::move(value);
+    commit();
     return true;
   }
 
@@ -50,7 +59,7 @@ class SpscRing {
     return true;
   }
 
-  std::optional<T> try_pop() noexcept {
+  std::optional<T> try_pop() noexcept requires std::is_nothrow_default_constructible_v<T> {
     T value;
     if (!try_pop(value)) return std::nullopt;
     return value;
@@ -66,9 +75,13 @@ class SpscRing {
     return &slots_[tail & kMask];
   }
 
-  // Approximate when called while the other side is active.
+  // Approximate when called while the other side is active, but always within [0, Capacity]:
+  // tail_ is read first, and head_ (read later) can only be ahead of any earlier tail_.
   [[nodiscard]] std::size_t size() const noexcept {
-    return head_.load(std::memory_order_acquire) - tail_.load(std::memory_order_acquire);
+    const std::size_t tail = tail_.load(std::memory_order_acquire);
+    const std::size_t head = head_.load(std::memory_order_acquire);
+    const std::size_t used = head - tail;
+    return used > Capacity ? Capacity : used;
   }
   [[nodiscard]] bool empty() const noexcept { return size() == 0; }
   static constexpr std::size_t capacity() noexcept { return Capacity; }
@@ -79,6 +92,24 @@ class SpscRing {
 
  private:
   static constexpr std::size_t kMask = Capacity - 1;
+  static_assert(std::atomic<std::size_t>::is_always_lock_free);
+  static_assert(std::atomic<std::uint64_t>::is_always_lock_free);
+
+  // Producer side: the free slot at head_, or nullptr (drop counted) when the ring is full.
+  T* claim() noexcept {
+    const std::size_t head = head_.load(std::memory_order_relaxed);
+    if (head - tail_cache_ == Capacity) {
+      tail_cache_ = tail_.load(std::memory_order_acquire);
+      if (head - tail_cache_ == Capacity) {
+        dropped_.fetch_add(1, std::memory_order_relaxed);
+        return nullptr;
+      }
+    }
+    return &slots_[head & kMask];
+  }
+  void commit() noexcept {
+    head_.store(head_.load(std::memory_order_relaxed) + 1, std::memory_order_release);
+  }
 
   alignas(kCacheLine) std::atomic<std::size_t> head_{0};  // written by the producer
   alignas(kCacheLine) std::size_t tail_cache_ = 0;        // producer's copy of tail_
