@@ -191,6 +191,7 @@ Config parse_config(const std::string& text, const std::string& path) {
     vehicle.fail(vehicle.node("can")->source(), "'vehicle.can' names no interface");
   }
   vehicle.read_positive("wheelbase_m", config.vehicle.wheelbase_m);
+  vehicle.read("heel_offset_m", config.vehicle.heel_offset_m);
   vehicle.read_positive("feedback_timeout_s", config.vehicle.feedback_timeout_s);
   vehicle.read_positive("max_speed_mps", config.vehicle.max_speed_mps);
   vehicle.read_positive("max_steer_deg", config.vehicle.max_steer_deg);

@@ -34,7 +34,7 @@ ControlLoop::ControlLoop(vehicle::VehicleLink& link, const ControlLoopParams& pa
       params_(params),
       log_(log),
       bench_(params.limits),
-      odometry_(params.wheelbase_m) {}
+      odometry_(params.wheelbase_m, params.heel_offset_m) {}
 
 bool ControlLoop::push_command(const control::OperatorCommand& command) {
   return commands_.try_push(command);

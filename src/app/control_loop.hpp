@@ -18,6 +18,7 @@ namespace forklift::app {
 struct ControlLoopParams {
   control::BenchLimits limits{};
   double wheelbase_m = 1.6;
+  double heel_offset_m = 0.45;      // drive axle centre to tine heel, along +x
   double feedback_timeout_s = 0.1;  // no wheel or system-state report this long -> stop
   double startup_grace_s = 1.0;     // time allowed for the first feedback after start
   double shutdown_timeout_s = 5.0;  // longest wait for standstill when shutting down

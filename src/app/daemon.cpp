@@ -31,6 +31,7 @@ ControlLoopParams loop_params(const Config& c) {
   p.limits.max_tilt_rad = c.vehicle.max_tilt_deg * kDegToRad;
   p.limits.max_duration_s = c.bench.max_duration_s;
   p.wheelbase_m = c.vehicle.wheelbase_m;
+  p.heel_offset_m = c.vehicle.heel_offset_m;
   p.feedback_timeout_s = c.vehicle.feedback_timeout_s;
   p.shutdown_timeout_s = c.vehicle.shutdown_timeout_s;
   return p;

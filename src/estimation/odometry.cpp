@@ -30,8 +30,14 @@ void Odometry::update(double stamp_s, double speed_mps, double steer_rad) {
   last_speed_mps_ = speed_mps;
 }
 
-void Odometry::reset(const Pose2& pose) {
-  pose_ = pose;
+Pose2 Odometry::pose() const {
+  return {pose_.x_m + heel_offset_m_ * std::cos(pose_.yaw_rad),
+          pose_.y_m + heel_offset_m_ * std::sin(pose_.yaw_rad), pose_.yaw_rad};
+}
+
+void Odometry::reset(const Pose2& heel_pose) {
+  pose_ = {heel_pose.x_m - heel_offset_m_ * std::cos(heel_pose.yaw_rad),
+           heel_pose.y_m - heel_offset_m_ * std::sin(heel_pose.yaw_rad), heel_pose.yaw_rad};
   distance_m_ = 0.0;
   started_ = false;
 }

@@ -1,9 +1,10 @@
 #pragma once
-// Dead reckoning of the vehicle-frame origin (below the tine heel, on the fixed drive axle) in
-// the site frame, from wheel speed and the measured rear steering angle. The drive axle does not
-// slip sideways, so the origin moves along the vehicle x axis and the yaw rate is
+// Dead reckoning of the vehicle-frame origin (on the ground below the tine heel, CONTRACTS.md) in
+// the site frame, from wheel speed and the measured rear steering angle. The fixed drive axle does
+// not slip sideways, so its centre moves along the vehicle x axis and the yaw rate is
 // v * tan(steer) / wheelbase (positive steer turns left when driving forward, as in
-// vehicle/messages.hpp). Pure: the caller feeds stamped measurements.
+// vehicle/messages.hpp); the tine heel sits heel_offset_m ahead of it on the x axis.
+// Pure: the caller feeds stamped measurements.
 #include <cstdint>
 
 namespace forklift::estimation {
@@ -16,15 +17,20 @@ struct Pose2 {
 
 class Odometry {
  public:
-  explicit Odometry(double wheelbase_m) : wheelbase_m_(wheelbase_m) {}
+  Odometry(double wheelbase_m, double heel_offset_m)
+      : wheelbase_m_(wheelbase_m), heel_offset_m_(heel_offset_m) {}
 
   // One wheel-speed sample taken at stamp_s, with the latest steering angle. The first sample
   // only sets the time base. Samples out of order or more than max_gap_s apart are not integrated
   // (the gap is counted) so a feedback outage cannot turn into a jump.
   void update(double stamp_s, double speed_mps, double steer_rad);
-  void reset(const Pose2& pose);
+  // Places the vehicle frame (tine heel) at `heel_pose`.
+  void reset(const Pose2& heel_pose);
 
-  [[nodiscard]] const Pose2& pose() const { return pose_; }
+  // The vehicle frame origin (tine heel) in the site frame.
+  [[nodiscard]] Pose2 pose() const;
+  // The drive axle centre, the point the kinematics integrate.
+  [[nodiscard]] const Pose2& axle_pose() const { return pose_; }
   [[nodiscard]] double distance_m() const { return distance_m_; }  // path length travelled
   [[nodiscard]] std::uint64_t gaps() const { return gaps_; }
 
@@ -32,6 +38,7 @@ class Odometry {
 
  private:
   double wheelbase_m_;
+  double heel_offset_m_;
   Pose2 pose_{};
   double distance_m_ = 0.0;
   double last_stamp_s_ = 0.0;

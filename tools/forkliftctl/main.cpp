@@ -89,6 +89,29 @@ int main(int argc, char** argv) {
   truck->add_option("--seed", truck_seed, "noise seed");
   truck->add_option("--seconds", truck_seconds, "stop after this long (0 = until SIGINT/SIGTERM)");
 
+  std::string fault_endpoint = "forkliftd";
+  std::optional<double> fault_drop;
+  std::optional<double> fault_delay;
+  std::optional<double> fault_corrupt;
+  std::optional<bool> fault_stuck;
+  std::optional<bool> fault_bus_off;
+  std::optional<bool> fault_estop;
+  std::optional<bool> fault_override;
+  bool fault_clear = false;
+  auto* fault = sim->add_subcommand(
+      "fault", "inject a fault into the daemon's simulated devices (sim.toml): the vehicle bus "
+               "or the truck");
+  fault->add_option("--endpoint", fault_endpoint,
+                    "whose frames: forkliftd (default), truck, or bus (every sender)");
+  fault->add_option("--drop", fault_drop, "probability of dropping each frame (1 = cut)");
+  fault->add_option("--delay", fault_delay, "seconds added to every frame's delivery");
+  fault->add_option("--corrupt", fault_corrupt, "probability of corrupting one byte of a frame");
+  fault->add_option("--stuck", fault_stuck, "repeat the last frame instead of new ones (true/false)");
+  fault->add_option("--bus-off", fault_bus_off, "the endpoint's controller goes bus-off (true/false)");
+  fault->add_option("--estop", fault_estop, "press / release the truck's e-stop (true/false)");
+  fault->add_option("--override", fault_override, "operator override on the truck (true/false)");
+  fault->add_flag("--clear", fault_clear, "clear every injected fault first");
+
   try {
     cli.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -130,6 +153,17 @@ int main(int argc, char** argv) {
     if (cli.got_subcommand("stop")) return request(socket, {{"cmd", "stop"}}, false);
     if (monitor->parsed()) return forkliftctl::can_monitor(iface, monitor_count, monitor_seconds);
     if (check->parsed()) return forkliftctl::can_check(log_file);
+    if (fault->parsed()) {
+      json body = {{"cmd", "sim_fault"}, {"endpoint", fault_endpoint}, {"clear", fault_clear}};
+      if (fault_drop) body["drop"] = *fault_drop;
+      if (fault_delay) body["delay_s"] = *fault_delay;
+      if (fault_corrupt) body["corrupt"] = *fault_corrupt;
+      if (fault_stuck) body["stuck"] = *fault_stuck;
+      if (fault_bus_off) body["bus_off"] = *fault_bus_off;
+      if (fault_estop) body["estop"] = *fault_estop;
+      if (fault_override) body["override"] = *fault_override;
+      return request(socket, body, false);
+    }
     if (truck->parsed()) return forkliftctl::sim_truck(truck_can, truck_seed, truck_seconds);
   } catch (const std::exception& e) {
     std::cerr << "forkliftctl: error: " << e.what() << '\n';

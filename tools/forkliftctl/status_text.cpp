@@ -47,7 +47,8 @@ std::string status_text(const nlohmann::json& s) {
                      "{:+.2f} m/s  tilt {:+.1f} deg\n",
                      num(c, "jog_remaining_s"), num(c, "speed_mps"), num(c, "steer_deg"),
                      num(c, "lift_mps"), num(c, "tilt_deg"));
-  for (const auto& [name, dev] : s.value("devices", nlohmann::json::object()).items()) {
+  const nlohmann::json devices = s.value("devices", nlohmann::json::object());
+  for (const auto& [name, dev] : devices.items()) {
     out += fmt::format(
         "device    {} ({}): tx {:.0f} rx {:.0f} accepted {:.0f}  rejected: crc {:.0f} counter "
         "{:.0f} length {:.0f} range {:.0f} id {:.0f}  lost {:.0f}  tx failed {:.0f}  bus-off {}\n",
