@@ -178,7 +178,7 @@ void DbwGateway::accept_heartbeat(const vehicle::ControllerHeartbeat& heartbeat,
   }
   // The 0 -> 1 edge: only an enable seen after a 0 seen while READY, and only with every command
   // stream alive, so the truck never activates on stale setpoints. The edge is used up either way.
-  if (status_.mode == Mode::kReady && streams_fresh(now_s) &&
+  if (status_.mode == Mode::kReady && status_.enable_armed && streams_fresh(now_s) &&
       status_.invalid_score < params_.invalid_frame_limit) {
     activate();
   }

@@ -9,6 +9,7 @@
 #include <optional>
 #include <vector>
 
+#include "core/alloc_counter.hpp"
 #include "hal/fake/fake_can_bus.hpp"
 #include "hal/fake/virtual_clock.hpp"
 #include "sim/sim_truck.hpp"
@@ -82,20 +83,27 @@ class Rig {
         send_every_(static_cast<int>(std::lround(step_hz / 100.0))),
         gateway_(*truck_, params, model_) {}
 
-  // One gateway step; the controller sends its four frames at 100 Hz when `sending`.
-  void cycle() {
+  // One gateway step; the controller sends its four frames at 100 Hz when `sending`. Returns the
+  // heap allocations the gateway's step made.
+  std::uint64_t cycle() {
     now_s_ = static_cast<double>(tick_) * period_s_;
     clock_.set(now_s_);
     if (sending && tick_ % send_every_ == 0) {
       for (const hal::CanFrame& f : ctl.frames()) send(f);
     }
-    gateway_.step(now_s_);
+    const std::uint64_t before = core::alloc_counter::thread_count();
+    {
+      const core::alloc_counter::ScopedCounting counting;
+      gateway_.step(now_s_);
+    }
+    const std::uint64_t allocations = core::alloc_counter::thread_count() - before;
     for (;;) {
       auto r = controller_->receive();
       if (!r.ok() || !r->has_value()) break;
       if ((*r)->type == hal::CanEvent::Type::kFrame) feedback.push_back({now_s_, (*r)->frame});
     }
     ++tick_;
+    return allocations;
   }
   void run(double duration_s) {
     const long steps = std::lround(duration_s / period_s_);
@@ -564,6 +572,19 @@ TEST(DbwGateway, SystemStateCarriesTheCommandAge) {
   ASSERT_TRUE(sys.has_value());
   EXPECT_GT(sys->last_command_age_s, 0.0);
   EXPECT_LE(sys->last_command_age_s, 0.11);
+}
+
+TEST(DbwGateway, StepDoesNotAllocate) {
+  Rig rig;
+  std::uint64_t allocations = rig.cycle();  // the first step sets the time base
+  rig.ctl.speed_mps = 1.0;
+  rig.ctl.steering_rad = 0.3;
+  rig.enable_edge();
+  for (int i = 0; i < 300; ++i) allocations += rig.cycle();  // driving, all frames flowing
+  rig.sending = false;
+  for (int i = 0; i < 300; ++i) allocations += rig.cycle();  // timeout and stop
+  EXPECT_EQ(rig.status().timeouts, 1U);
+  EXPECT_EQ(allocations, 0U);
 }
 
 TEST(SimTruck, StartsAtTheConfiguredPoseAndAnswersOnTheBus) {
