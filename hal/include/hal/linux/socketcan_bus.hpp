@@ -8,6 +8,10 @@
 // between the kernel stamp and our read can never put a frame in the future. Frames without a
 // stamp get the monotonic time of the read.
 //
+// Receive overflow: the kernel counts frames it dropped because the socket buffer was full
+// (SO_RXQ_OVFL) and reports the count with the next frame queued after the drops; receive() then
+// adds the difference to stats().rx_dropped and hands out a kRxOverflow event before that frame.
+//
 // Error frames: the socket subscribes to bus-off, controller problems, restarts and tx timeouts.
 // Bus errors are left out on purpose: a broken bus floods them at the bit rate.
 #include <array>
