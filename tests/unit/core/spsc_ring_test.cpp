@@ -46,12 +46,15 @@ TEST(SpscRing, FifoOrderAndFrontPeeksWithoutRemoving) {
   SpscRing<int, 8> ring;
   ASSERT_TRUE(ring.try_push(10));
   ASSERT_TRUE(ring.try_push(20));
-  ASSERT_NE(ring.front(), nullptr);
-  EXPECT_EQ(*ring.front(), 10);
-  EXPECT_EQ(*ring.front(), 10);
+  const int* first = ring.front();
+  ASSERT_NE(first, nullptr);
+  EXPECT_EQ(*first, 10);
+  EXPECT_EQ(ring.front(), first);  // peeking again: same element, nothing consumed
   EXPECT_EQ(ring.size(), 2u);
   EXPECT_EQ(ring.try_pop().value(), 10);
-  EXPECT_EQ(*ring.front(), 20);
+  const int* second = ring.front();
+  ASSERT_NE(second, nullptr);
+  EXPECT_EQ(*second, 20);
   EXPECT_EQ(ring.try_pop().value(), 20);
   EXPECT_EQ(ring.front(), nullptr);
 }
