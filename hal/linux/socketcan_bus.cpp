@@ -146,37 +146,35 @@ void SocketCanBus::push_pending(const CanEvent& event) {
   ++pending_count_;
 }
 
+std::size_t decode_can_error_frame(std::uint32_t can_id, std::span<const std::uint8_t, 8> data,
+                                   std::span<CanErrorKind, kMaxCanErrorKinds> out) {
+  std::size_t n = 0;
+  if ((can_id & CAN_ERR_BUSOFF) != 0U) out[n++] = CanErrorKind::kBusOff;
+  if ((can_id & CAN_ERR_RESTARTED) != 0U) out[n++] = CanErrorKind::kRestarted;
+  if ((can_id & CAN_ERR_TX_TIMEOUT) != 0U) out[n++] = CanErrorKind::kTxTimeout;
+  if ((can_id & CAN_ERR_CRTL) != 0U) {
+    // data[1] says which problem: an rx overflow in the controller loses frames, like a socket
+    // overflow, so it gets the same kind.
+    out[n++] = (data[1] & CAN_ERR_CRTL_RX_OVERFLOW) != 0U ? CanErrorKind::kRxOverflow
+                                                          : CanErrorKind::kControllerProblem;
+  }
+  if (n == 0) out[n++] = CanErrorKind::kProtocol;
+  return n;
+}
+
 void SocketCanBus::decode_error_frame(std::uint32_t can_id, std::span<const std::uint8_t, 8> data,
                                       double stamp_s) {
-  const auto emit = [&](CanErrorKind kind) {
+  std::array<CanErrorKind, kMaxCanErrorKinds> kinds{};
+  const std::size_t n = decode_can_error_frame(can_id, data, kinds);
+  for (std::size_t i = 0; i < n; ++i) {
+    if (kinds[i] == CanErrorKind::kBusOff) stats_.bus_off = true;
+    if (kinds[i] == CanErrorKind::kRestarted) stats_.bus_off = false;
     CanEvent ev{};
     ev.type = CanEvent::Type::kError;
-    ev.error = CanErrorEvent{kind, stamp_s};
+    ev.error = CanErrorEvent{kinds[i], stamp_s};
     push_pending(ev);
     ++stats_.error_events;
-  };
-  bool any = false;
-  if ((can_id & CAN_ERR_BUSOFF) != 0U) {
-    stats_.bus_off = true;
-    emit(CanErrorKind::kBusOff);
-    any = true;
   }
-  if ((can_id & CAN_ERR_RESTARTED) != 0U) {
-    stats_.bus_off = false;
-    emit(CanErrorKind::kRestarted);
-    any = true;
-  }
-  if ((can_id & CAN_ERR_TX_TIMEOUT) != 0U) {
-    emit(CanErrorKind::kTxTimeout);
-    any = true;
-  }
-  if ((can_id & CAN_ERR_CRTL) != 0U) {
-    // data[1] says which: an rx overflow in the controller loses frames like a socket overflow.
-    const bool overflow = (data[1] & (CAN_ERR_CRTL_RX_OVERFLOW | CAN_ERR_CRTL_TX_OVERFLOW)) != 0U;
-    emit(overflow ? CanErrorKind::kRxOverflow : CanErrorKind::kControllerProblem);
-    any = true;
-  }
-  if (!any) emit(CanErrorKind::kProtocol);
 }
 
 Result<std::optional<CanEvent>> SocketCanBus::receive() {

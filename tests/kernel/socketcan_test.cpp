@@ -5,6 +5,7 @@
 #include <linux/can/error.h>
 #include <linux/can/raw.h>
 #include <sys/socket.h>
+#include <unistd.h>
 
 #include <cstdlib>
 #include <ctime>
@@ -183,6 +184,46 @@ TEST(SocketCan, ErrorFilterSubscribesToControllerEventsButNotBusErrors) {
   len = sizeof on;
   ASSERT_EQ(getsockopt(a->fd(), SOL_SOCKET, SO_RXQ_OVFL, &on, &len), 0);
   EXPECT_EQ(on, 1);
+}
+
+// vcan cannot go bus-off, but an error frame written by another raw socket travels through the
+// kernel's error-frame path (CAN_RAW_ERR_FILTER) exactly as one from a controller driver would.
+void inject_error_frame(int fd, canid_t err_bits, std::uint8_t data1 = 0) {
+  can_frame raw{};
+  raw.can_id = CAN_ERR_FLAG | err_bits;
+  raw.len = CAN_ERR_DLC;
+  raw.data[1] = data1;
+  ASSERT_EQ(write(fd, &raw, sizeof raw), static_cast<ssize_t>(sizeof raw));
+}
+
+TEST(SocketCan, ErrorFramesBecomeEventsAndTrackBusOff) {
+  auto injector = open_bus();
+  auto b = open_bus();
+  ASSERT_TRUE(injector && b);
+  inject_error_frame(injector->fd(), CAN_ERR_BUSERROR);  // not subscribed: must not arrive
+  inject_error_frame(injector->fd(), CAN_ERR_BUSOFF);
+  auto ev = wait_event(*b);
+  ASSERT_TRUE(ev);
+  ASSERT_EQ(ev->type, CanEvent::Type::kError);
+  EXPECT_EQ(ev->error.kind, CanErrorKind::kBusOff);
+  EXPECT_GT(ev->error.stamp_s, 0.0);
+  EXPECT_TRUE(b->stats().bus_off);
+
+  inject_error_frame(injector->fd(), CAN_ERR_CRTL, CAN_ERR_CRTL_RX_OVERFLOW);
+  ev = wait_event(*b);
+  ASSERT_TRUE(ev);
+  EXPECT_EQ(ev->error.kind, CanErrorKind::kRxOverflow);
+
+  inject_error_frame(injector->fd(), CAN_ERR_RESTARTED);
+  ev = wait_event(*b);
+  ASSERT_TRUE(ev);
+  EXPECT_EQ(ev->error.kind, CanErrorKind::kRestarted);
+  EXPECT_FALSE(b->stats().bus_off);
+  EXPECT_EQ(b->stats().error_events, 3U);
+  EXPECT_EQ(b->stats().rx_frames, 0U);
+  auto none = b->receive();
+  ASSERT_TRUE(none.ok());
+  EXPECT_FALSE(*none);
 }
 
 TEST(SocketCan, MissingInterfaceIsNotFound) {

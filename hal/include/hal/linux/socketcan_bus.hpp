@@ -38,6 +38,15 @@ struct SocketCanOptions {
   bool receive_own = false;
 };
 
+inline constexpr std::size_t kMaxCanErrorKinds = 4;
+
+// The conditions a SocketCAN error frame reports (can_id as read, CAN_ERR_FLAG set or not; data =
+// its payload), in the order bus-off, restarted, tx timeout, controller problem (kRxOverflow when
+// the controller says it lost received frames); kProtocol when none of these bits is set.
+// Returns how many were written to `out` (1..kMaxCanErrorKinds). Pure.
+std::size_t decode_can_error_frame(std::uint32_t can_id, std::span<const std::uint8_t, 8> data,
+                                   std::span<CanErrorKind, kMaxCanErrorKinds> out);
+
 class SocketCanBus final : public CanBus {
  public:
   static constexpr std::size_t kMaxFilters = 32;
