@@ -1,7 +1,7 @@
 forklift_test(unit_vehicle
   SOURCES crc8_test.cpp codec_test.cpp counter_test.cpp dbc_file_test.cpp drift_test.cpp
   LIBS forklift_vehicle
-  LABELS unit vehicle)
+  LABELS vehicle)
 
 # The DBC must also load cleanly in a third-party reader. canmatrix is Debian's python3-canmatrix,
 # so prefer the system interpreter over a python3 earlier in PATH (pyenv, venv) that lacks it.
