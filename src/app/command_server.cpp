@@ -146,8 +146,9 @@ void CommandServer::serve() {
       while (keep && (newline = client.buffer.find('\n')) != std::string::npos) {
         const std::string line = client.buffer.substr(0, newline);
         client.buffer.erase(0, newline + 1);
-        keep = write_all(client.fd, answer(line).dump() + "\n");
+        const std::string reply = answer(line).dump() + "\n";
         served_.fetch_add(1);
+        keep = write_all(client.fd, reply);
       }
       if (client.buffer.size() > kMaxLine) {
         (void)write_all(client.fd, R"({"ok":false,"error":"request line too long"})"

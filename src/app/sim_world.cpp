@@ -19,8 +19,7 @@ SimWorld::SimWorld(const Config& config)
     : bus_(clock_, hal::FakeCanBusOptions{.max_endpoints = 3, .seed = config.sim_truck.seed}),
       daemon_endpoint_(bus_.connect("forkliftd")),
       truck_endpoint_(bus_.connect("truck")),
-      model_(sim::ForkliftModelParams{}, config.sim_truck.seed),
-      gateway_(*truck_endpoint_, sim::DbwGatewayParams{}, model_),
+      truck_(*truck_endpoint_, sim::SimTruckConfig{.seed = config.sim_truck.seed}),
       executor_(sim_loop_config(config)) {}
 
 SimWorld::~SimWorld() { stop(); }
@@ -39,8 +38,8 @@ void SimWorld::stop() {
 }
 
 void SimWorld::step(double now_s) {
-  gateway_.step(now_s);
-  const sim::DbwGatewayStatus& status = gateway_.status();
+  truck_.step(now_s);
+  const sim::DbwGatewayStatus& status = truck_.status();
   if (status.mode != last_mode_) {
     log_.post(now_s, core::LogLevel::kInfo, "sim truck: mode {} -> {} (reason {})",
               static_cast<int>(last_mode_), static_cast<int>(status.mode),
@@ -48,7 +47,7 @@ void SimWorld::step(double now_s) {
     last_mode_ = status.mode;
   }
   SimTruckSnapshot& snap = snapshot_.back();
-  snap.truck = model_.state();
+  snap.truck = truck_.state();
   snap.gateway = status;
   snapshot_.publish();
 }
@@ -68,10 +67,10 @@ nlohmann::json SimWorld::apply_fault(const nlohmann::json& r) {
   };
   if (r.value("clear", false)) {
     bus_.clear_faults();
-    gateway_.set_estop(false);
-    gateway_.set_operator_override(false);
-    gateway_.set_manual_mode(false);
-    gateway_.set_actuator_fault(false);
+    truck_.gateway().set_estop(false);
+    truck_.gateway().set_operator_override(false);
+    truck_.gateway().set_manual_mode(false);
+    truck_.gateway().set_actuator_fault(false);
   }
   if (r.contains("drop")) bus_.set_drop_probability(endpoint, probability("drop"));
   if (r.contains("corrupt")) bus_.set_corrupt_probability(endpoint, probability("corrupt"));
@@ -82,10 +81,10 @@ nlohmann::json SimWorld::apply_fault(const nlohmann::json& r) {
   }
   if (r.contains("stuck")) bus_.set_stuck(endpoint, r["stuck"].get<bool>());
   if (r.contains("bus_off")) bus_.set_bus_off(endpoint, r["bus_off"].get<bool>());
-  if (r.contains("estop")) gateway_.set_estop(r["estop"].get<bool>());
-  if (r.contains("override")) gateway_.set_operator_override(r["override"].get<bool>());
-  if (r.contains("manual")) gateway_.set_manual_mode(r["manual"].get<bool>());
-  if (r.contains("actuator_fault")) gateway_.set_actuator_fault(r["actuator_fault"].get<bool>());
+  if (r.contains("estop")) truck_.gateway().set_estop(r["estop"].get<bool>());
+  if (r.contains("override")) truck_.gateway().set_operator_override(r["override"].get<bool>());
+  if (r.contains("manual")) truck_.gateway().set_manual_mode(r["manual"].get<bool>());
+  if (r.contains("actuator_fault")) truck_.gateway().set_actuator_fault(r["actuator_fault"].get<bool>());
   return {{"ok", true}};
 }
 

@@ -12,8 +12,7 @@
 #include "core/triple_buffer.hpp"
 #include "hal/clock.hpp"
 #include "hal/fake/fake_can_bus.hpp"
-#include "sim/dbw_gateway.hpp"
-#include "sim/forklift_model.hpp"
+#include "sim/sim_truck.hpp"
 
 namespace forklift::app {
 
@@ -51,8 +50,7 @@ class SimWorld {
   hal::FakeCanBus bus_;
   std::unique_ptr<hal::CanBus> daemon_endpoint_;
   std::unique_ptr<hal::CanBus> truck_endpoint_;
-  sim::ForkliftModel model_;
-  sim::DbwGateway gateway_;
+  sim::SimTruck truck_;
   core::EventLog log_;
   core::TripleBuffer<SimTruckSnapshot> snapshot_;
   core::LoopExecutor executor_;

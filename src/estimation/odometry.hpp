@@ -17,8 +17,9 @@ struct Pose2 {
 
 class Odometry {
  public:
+  // Starts with the vehicle frame (tine heel) at the site origin, heading along x.
   Odometry(double wheelbase_m, double heel_offset_m)
-      : wheelbase_m_(wheelbase_m), heel_offset_m_(heel_offset_m) {}
+      : wheelbase_m_(wheelbase_m), heel_offset_m_(heel_offset_m), pose_{-heel_offset_m, 0.0, 0.0} {}
 
   // One wheel-speed sample taken at stamp_s, with the latest steering angle. The first sample
   // only sets the time base. Samples out of order or more than max_gap_s apart are not integrated
@@ -39,7 +40,7 @@ class Odometry {
  private:
   double wheelbase_m_;
   double heel_offset_m_;
-  Pose2 pose_{};
+  Pose2 pose_;
   double distance_m_ = 0.0;
   double last_stamp_s_ = 0.0;
   double last_speed_mps_ = 0.0;

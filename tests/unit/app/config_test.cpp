@@ -1,0 +1,140 @@
+#include <gtest/gtest.h>
+
+#include <fstream>
+
+#include "app/config.hpp"
+
+namespace forklift::app {
+namespace {
+
+constexpr const char* kMinimal = "[vehicle]\ncan = \"sim:truck\"\n";
+
+// The message of the ConfigError parse_config throws for `text`, or "" when it parses.
+std::string error_of(const std::string& text) {
+  try {
+    (void)parse_config(text, "test.toml");
+  } catch (const ConfigError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(Config, MinimalFileGetsDefaults) {
+  const Config c = parse_config(kMinimal, "test.toml");
+  EXPECT_EQ(c.vehicle.can, "sim:truck");
+  EXPECT_DOUBLE_EQ(c.loop.rate_hz, 100.0);
+  EXPECT_EQ(c.loop.realtime_priority, 0);
+  EXPECT_FALSE(c.loop.lock_memory);
+  EXPECT_EQ(c.command_server.socket, "auto");
+  EXPECT_EQ(c.command_server.mode, 0660U);
+  EXPECT_DOUBLE_EQ(c.vehicle.feedback_timeout_s, 0.1);
+}
+
+TEST(Config, ReadsEveryField) {
+  const Config c = parse_config(R"([loop]
+rate_hz = 250.0
+realtime_priority = 80
+cpu_affinity = [1, 3]
+lock_memory = true
+[log]
+level = "debug"
+[command_server]
+socket = "/tmp/x.sock"
+mode = 0o600
+[vehicle]
+can = "socketcan:can0"
+wheelbase_m = 1.7
+feedback_timeout_s = 0.2
+[sim_truck]
+seed = 42
+rate_hz = 400
+[bench]
+default_duration_s = 2
+max_duration_s = 10
+)",
+                                "t.toml");
+  EXPECT_DOUBLE_EQ(c.loop.rate_hz, 250.0);
+  EXPECT_EQ(c.loop.realtime_priority, 80);
+  EXPECT_EQ(c.loop.cpu_affinity, (std::vector<int>{1, 3}));
+  EXPECT_TRUE(c.loop.lock_memory);
+  EXPECT_EQ(c.log.level, "debug");
+  EXPECT_EQ(c.command_server.socket, "/tmp/x.sock");
+  EXPECT_EQ(c.command_server.mode, 0600U);
+  EXPECT_EQ(c.vehicle.can, "socketcan:can0");
+  EXPECT_DOUBLE_EQ(c.vehicle.wheelbase_m, 1.7);
+  EXPECT_DOUBLE_EQ(c.vehicle.feedback_timeout_s, 0.2);
+  EXPECT_EQ(c.sim_truck.seed, 42U);
+  EXPECT_DOUBLE_EQ(c.sim_truck.rate_hz, 400.0);
+  EXPECT_DOUBLE_EQ(c.bench.default_duration_s, 2.0);  // an integer is accepted for a number
+  EXPECT_DOUBLE_EQ(c.bench.max_duration_s, 10.0);
+}
+
+TEST(Config, WrongTypeNamesFileLineColumn) {
+  EXPECT_EQ(error_of("[loop]\nrate_hz = \"fast\"\n[vehicle]\ncan = \"sim:truck\"\n"),
+            "test.toml:2:11: error: 'loop.rate_hz' must be a number, not string");
+  EXPECT_EQ(error_of("[vehicle]\ncan = 3\n"),
+            "test.toml:2:7: error: 'vehicle.can' must be a string, not integer");
+  EXPECT_EQ(error_of("[loop]\nlock_memory = 1\n[vehicle]\ncan = \"sim:truck\"\n"),
+            "test.toml:2:15: error: 'loop.lock_memory' must be a boolean, not integer");
+  EXPECT_EQ(error_of("loop = 5\n[vehicle]\ncan = \"sim:truck\"\n"),
+            "test.toml:1:8: error: 'loop' must be a table");
+}
+
+TEST(Config, UnknownKeyNamesFileLineColumn) {
+  EXPECT_EQ(error_of("[loop]\nrate_hz = 100\n  rate = 5\n[vehicle]\ncan = \"sim:truck\"\n"),
+            "test.toml:3:3: error: unknown key 'loop.rate'");
+  EXPECT_EQ(error_of("[vehicle]\ncan = \"sim:truck\"\n[lopo]\nrate_hz = 1\n"),
+            "test.toml:3:2: error: unknown key 'lopo'");
+}
+
+TEST(Config, MissingRequiredKeyNamesTheTable) {
+  EXPECT_EQ(error_of("[loop]\nrate_hz = 100\n\n[vehicle]\nwheelbase_m = 1.6\n"),
+            "test.toml:4:1: error: missing required key 'vehicle.can'");
+  EXPECT_EQ(error_of("[loop]\nrate_hz = 100\n"),
+            "test.toml:1:1: error: missing required table [vehicle]");
+}
+
+TEST(Config, SyntaxErrorNamesFileLineColumn) {
+  const std::string e = error_of("[vehicle]\ncan = \"sim:truck\nx = 1\n");
+  EXPECT_EQ(e.rfind("test.toml:2:", 0), 0U) << e;
+  EXPECT_NE(e.find(": error: "), std::string::npos) << e;
+}
+
+TEST(Config, ValuesOutOfRange) {
+  EXPECT_EQ(error_of("[loop]\nrate_hz = 0\n[vehicle]\ncan = \"sim:truck\"\n"),
+            "test.toml:2:11: error: 'loop.rate_hz' must be > 0");
+  EXPECT_EQ(error_of("[loop]\nrealtime_priority = 120\n[vehicle]\ncan = \"sim:truck\"\n"),
+            "test.toml:2:21: error: 'loop.realtime_priority' must be 0..99");
+  EXPECT_EQ(error_of("[loop]\ncpu_affinity = [0, -1]\n[vehicle]\ncan = \"sim:truck\"\n"),
+            "test.toml:2:20: error: 'loop.cpu_affinity' must hold CPU numbers (0..4095)");
+  EXPECT_EQ(error_of("[log]\nlevel = \"loud\"\n[vehicle]\ncan = \"sim:truck\"\n"),
+            "test.toml:2:9: error: 'log.level' = \"loud\" is not one of trace, debug, info, warn, "
+            "error, critical, off");
+  EXPECT_EQ(error_of("[vehicle]\ncan = \"tcp://1.2.3.4\"\n"),
+            "test.toml:2:7: error: 'vehicle.can' = \"tcp://1.2.3.4\": expected \"sim:truck\" or "
+            "\"socketcan:IFACE\"");
+  EXPECT_EQ(error_of("[vehicle]\ncan = \"sim:truck\"\nfeedback_timeout_s = -1.0\n"),
+            "test.toml:3:22: error: 'vehicle.feedback_timeout_s' must be > 0");
+}
+
+TEST(Config, MissingFile) {
+  try {
+    (void)load_config("/nonexistent/forkliftd.toml");
+    FAIL() << "expected ConfigError";
+  } catch (const ConfigError& e) {
+    EXPECT_STREQ(e.what(),
+                 "/nonexistent/forkliftd.toml:1:1: error: cannot open the configuration file");
+  }
+}
+
+// Every configuration file the project ships must load.
+TEST(Config, ShippedFilesLoad) {
+  const std::string source = FORKLIFT_SOURCE_DIR;
+  for (const char* name : {"sim.toml", "bench.toml", "forkliftd.toml"}) {
+    const std::string path = source + "/config/" + name;
+    EXPECT_NO_THROW((void)load_config(path)) << path;
+  }
+}
+
+}  // namespace
+}  // namespace forklift::app
