@@ -5,19 +5,32 @@ forklift_layer(forklift_core
   INCLUDE_DIRS ${CMAKE_CURRENT_SOURCE_DIR}
   PUBLIC_LIBS forklift_hal Threads::Threads fmt::fmt)
 
+file(GLOB PERCEPTION_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/perception/*.cpp)
+if(PERCEPTION_SOURCES)
+  forklift_layer(forklift_perception
+    SOURCES ${PERCEPTION_SOURCES}
+    INCLUDE_DIRS ${CMAKE_CURRENT_SOURCE_DIR}
+    PUBLIC_LIBS forklift_hokuyo forklift_core Eigen3::Eigen)
+else()
+  add_library(forklift_perception INTERFACE)
+  target_include_directories(forklift_perception INTERFACE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_link_libraries(forklift_perception INTERFACE forklift_hokuyo forklift_core Eigen3::Eigen)
+endif()
+
 file(GLOB ESTIMATION_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/estimation/*.cpp)
 file(GLOB CONTROL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/control/*.cpp)
 file(GLOB SAFETY_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/safety/*.cpp)
 forklift_layer(forklift_control
   SOURCES ${ESTIMATION_SOURCES} ${CONTROL_SOURCES} ${SAFETY_SOURCES}
   INCLUDE_DIRS ${CMAKE_CURRENT_SOURCE_DIR}
-  PUBLIC_LIBS forklift_core forklift_vehicle Eigen3::Eigen)
+  PUBLIC_LIBS forklift_perception forklift_core forklift_vehicle Eigen3::Eigen)
 
 file(GLOB SIM_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/sim/*.cpp)
 forklift_layer(forklift_sim
   SOURCES ${SIM_SOURCES}
   INCLUDE_DIRS ${CMAKE_CURRENT_SOURCE_DIR}
-  PUBLIC_LIBS forklift_core forklift_vehicle forklift_hal forklift_hal_fake)
+  PUBLIC_LIBS forklift_core forklift_vehicle forklift_hokuyo forklift_hal forklift_hal_fake
+              tomlplusplus::tomlplusplus)
 
 file(GLOB APP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/app/*.cpp)
 list(FILTER APP_SOURCES EXCLUDE REGEX ".*/main_forkliftd\\.cpp$")
