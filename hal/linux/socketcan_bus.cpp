@@ -30,6 +30,25 @@ double clock_s(clockid_t id) {
   return to_seconds(ts);
 }
 
+// CLOCK_REALTIME - CLOCK_MONOTONIC. The realtime read is bracketed by two monotonic reads and the
+// tightest of three brackets wins: a preemption between the reads (common in a loaded VM or UML,
+// where each read may be a syscall) would otherwise skew every stamp converted with it.
+double realtime_minus_monotonic_s() {
+  double best_width = 1e9;
+  double best_offset = 0.0;
+  for (int i = 0; i < 3; ++i) {
+    const double m1 = clock_s(CLOCK_MONOTONIC);
+    const double r = clock_s(CLOCK_REALTIME);
+    const double m2 = clock_s(CLOCK_MONOTONIC);
+    if (m2 - m1 < best_width) {
+      best_width = m2 - m1;
+      best_offset = r - 0.5 * (m1 + m2);
+    }
+    if (best_width < 20e-6) break;
+  }
+  return best_offset;
+}
+
 Error errno_error(ErrorCode code, const char* what) {
   return Error{code, errno, what};
 }
@@ -215,8 +234,7 @@ Result<std::optional<CanEvent>> SocketCanBus::receive() {
       std::array<timespec, 3> ts{};
       std::memcpy(ts.data(), CMSG_DATA(c), sizeof ts);
       if (ts[0].tv_sec != 0 || ts[0].tv_nsec != 0) {
-        const double real_now = clock_s(CLOCK_REALTIME);
-        stamp = std::min(mono_now, to_seconds(ts[0]) - (real_now - mono_now));
+        stamp = std::min(mono_now, to_seconds(ts[0]) - realtime_minus_monotonic_s());
       }
     } else if (c->cmsg_type == SO_RXQ_OVFL) {
       std::uint32_t drops = 0;

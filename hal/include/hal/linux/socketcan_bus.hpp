@@ -4,9 +4,9 @@
 //
 // Receive time stamps: the kernel stamps each frame (SO_TIMESTAMPING, software receive stamp,
 // CLOCK_REALTIME). receive() converts it to host monotonic seconds by subtracting the realtime -
-// monotonic offset sampled in the same call; the result is clamped to "now" so a realtime step
-// between the kernel stamp and our read can never put a frame in the future. Frames without a
-// stamp get the monotonic time of the read.
+// monotonic offset sampled in the same call (bracketed reads, see the .cpp); the result is clamped
+// to "now" so a realtime step between the kernel stamp and our read can never put a frame in the
+// future. Frames without a stamp get the monotonic time of the read.
 //
 // Receive overflow: the kernel counts frames it dropped because the socket buffer was full
 // (SO_RXQ_OVFL) and reports the count with the next frame queued after the drops; receive() then
