@@ -77,10 +77,15 @@ RtReport LoopExecutor::start(Step step) {
   // The thread owns the promise, so set_value never races with its destruction here.
   std::promise<RtReport> ready;
   std::future<RtReport> report = ready.get_future();
-  thread_ = std::thread([this, ready = std::move(ready)]() mutable {
-    ready.set_value(apply_rt(config_.rt));
-    loop();
-  });
+  try {
+    thread_ = std::thread([this, ready = std::move(ready)]() mutable {
+      ready.set_value(apply_rt(config_.rt));
+      loop();
+    });
+  } catch (...) {
+    running_.store(false, std::memory_order_release);
+    throw;
+  }
   return report.get();
 }
 
