@@ -1,5 +1,6 @@
 #include "app/sim_world.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
@@ -109,6 +110,8 @@ nlohmann::json SimWorld::status_json() {
             {"reason", vehicle::to_string(g.reason)},
             {"sim_time_s", g.now_s},
             {"last_command_age_s", finite_or_null(g.last_command_age_s)},
+            {"last_valid_command_s",
+             finite_or_null(*std::max_element(g.last_valid_s.begin(), g.last_valid_s.end()))},
             {"stop_started_s", finite_or_null(g.stop_started_s)},
             {"stop_start_speed_mps", finite_or_null(g.stop_start_speed_mps)},
             {"stop_start_odometer_m", finite_or_null(g.stop_start_odometer_m)},

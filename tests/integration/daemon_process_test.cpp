@@ -1,0 +1,270 @@
+// forkliftd and forkliftctl as processes, the way a user runs them: exit codes, the statistics
+// file, configuration errors, and bench commands moving the simulated truck of sim.toml.
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <thread>
+
+#include "app/command_server.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+struct ProcessResult {
+  int exit_code;
+  std::string out;
+  std::string err;
+};
+
+std::string slurp(const fs::path& path) {
+  std::ifstream in(path);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+class DaemonProcess : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           ("forkliftd-test-" + std::to_string(::getpid()) + "-" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::create_directories(dir_);
+    socket_ = (dir_ / "ctl.sock").string();
+  }
+  void TearDown() override {
+    if (daemon_pid_ > 0) {
+      ::kill(daemon_pid_, SIGKILL);
+      ::waitpid(daemon_pid_, nullptr, 0);
+    }
+    fs::remove_all(dir_);
+  }
+
+  // sim.toml with this test's own socket.
+  fs::path sim_config() {
+    std::string text = slurp(fs::path(FORKLIFT_SOURCE_DIR) / "config" / "sim.toml");
+    const std::string from = "socket = \"auto\"";
+    text.replace(text.find(from), from.size(), "socket = \"" + socket_ + "\"");
+    const fs::path path = dir_ / "sim.toml";
+    std::ofstream(path) << text;
+    return path;
+  }
+
+  ProcessResult run(const std::string& command) {
+    const fs::path out = dir_ / "out.txt";
+    const fs::path err = dir_ / "err.txt";
+    const int status =
+        std::system((command + " > " + out.string() + " 2> " + err.string()).c_str());
+    return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, slurp(out), slurp(err)};
+  }
+
+  ProcessResult ctl(const std::string& args) {
+    return run(std::string(FORKLIFTCTL_BIN) + " --socket " + socket_ + " " + args);
+  }
+
+  void start_daemon(const fs::path& config, const std::string& run_for) {
+    daemon_pid_ = ::fork();
+    ASSERT_GE(daemon_pid_, 0);
+    if (daemon_pid_ == 0) {
+      const std::string log = (dir_ / "daemon.log").string();
+      std::freopen(log.c_str(), "w", stderr);
+      std::freopen((dir_ / "daemon.out").string().c_str(), "w", stdout);
+      ::execl(FORKLIFTD_BIN, FORKLIFTD_BIN, "--config", config.c_str(), "--run-for",
+              run_for.c_str(), "--stats-json", (dir_ / "stats.json").c_str(),
+              static_cast<char*>(nullptr));
+      std::_Exit(127);
+    }
+    for (int i = 0; i < 200 && !fs::exists(socket_); ++i) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(25));
+    }
+    ASSERT_TRUE(fs::exists(socket_)) << slurp(dir_ / "daemon.log");
+  }
+
+  int wait_daemon() {
+    int status = 0;
+    ::waitpid(daemon_pid_, &status, 0);
+    daemon_pid_ = -1;
+    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  }
+
+  json status() {
+    const json reply = forklift::app::send_request(socket_, {{"cmd", "status"}});
+    EXPECT_EQ(reply["ok"], true);
+    return reply["status"];
+  }
+
+  // Polls the status until `pred` holds or `timeout_s` passes; returns the last status.
+  template <typename Pred>
+  json wait_for(Pred pred, double timeout_s) {
+    const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+    json s = status();
+    while (!pred(s) && std::chrono::steady_clock::now() < until) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+      s = status();
+    }
+    return s;
+  }
+
+  fs::path dir_;
+  std::string socket_;
+  pid_t daemon_pid_ = -1;
+};
+
+TEST_F(DaemonProcess, VersionAndHelp) {
+  const ProcessResult v = run(std::string(FORKLIFTD_BIN) + " --version");
+  EXPECT_EQ(v.exit_code, 0);
+  EXPECT_EQ(v.out, "forkliftd 0.1.0\n");
+  const ProcessResult c = run(std::string(FORKLIFTCTL_BIN) + " --version");
+  EXPECT_EQ(c.exit_code, 0);
+  EXPECT_EQ(c.out, "forkliftctl 0.1.0\n");
+  const ProcessResult h = run(std::string(FORKLIFTD_BIN) + " --help");
+  EXPECT_EQ(h.exit_code, 0);
+  EXPECT_NE(h.out.find("--run-for"), std::string::npos);
+  EXPECT_EQ(run(std::string(FORKLIFTD_BIN) + " --bogus").exit_code, 2);
+  EXPECT_EQ(run(std::string(FORKLIFTD_BIN)).exit_code, 2);  // --config is required
+  EXPECT_EQ(run(std::string(FORKLIFTCTL_BIN) + " jog --speed fast --steer 0").exit_code, 2);
+}
+
+TEST_F(DaemonProcess, ConfigurationErrorsExitTwoWithFileLineColumn) {
+  const auto check = [&](const std::string& name, const std::string& text,
+                         const std::string& expected) {
+    const fs::path path = dir_ / name;
+    std::ofstream(path) << text;
+    const ProcessResult r = run(std::string(FORKLIFTD_BIN) + " --config " + path.string());
+    EXPECT_EQ(r.exit_code, 2) << name;
+    EXPECT_EQ(r.err, path.string() + expected + "\n") << name;
+  };
+  check("wrong-type.toml", "[loop]\nrate_hz = \"fast\"\n[vehicle]\ncan = \"sim:truck\"\n",
+        ":2:11: error: 'loop.rate_hz' must be a number, not string");
+  check("unknown-key.toml", "[vehicle]\ncan = \"sim:truck\"\ncann = \"x\"\n",
+        ":3:1: error: unknown key 'vehicle.cann'");
+  check("missing-key.toml", "[vehicle]\nwheelbase_m = 1.6\n",
+        ":1:1: error: missing required key 'vehicle.can'");
+  const ProcessResult missing = run(std::string(FORKLIFTD_BIN) + " --config " + (dir_ / "none.toml").string());
+  EXPECT_EQ(missing.exit_code, 2);
+  EXPECT_NE(missing.err.find("none.toml:1:1: error: cannot open the configuration file"),
+            std::string::npos);
+  const ProcessResult bad_duration = run(std::string(FORKLIFTD_BIN) + " --config " +
+                               sim_config().string() + " --run-for soon");
+  EXPECT_EQ(bad_duration.exit_code, 2);
+}
+
+TEST_F(DaemonProcess, RunForWritesEveryStatisticsField) {
+  const ProcessResult r = run(std::string(FORKLIFTD_BIN) + " --config " + sim_config().string() +
+                    " --run-for 2s --stats-json " + (dir_ / "s.json").string());
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const json s = json::parse(slurp(dir_ / "s.json"));
+  for (const char* key : {"cycles", "period_us", "overruns", "skipped_cycles",
+                          "loop_heap_allocations", "wake_lateness_us", "exec_us"}) {
+    EXPECT_TRUE(s.contains(key)) << key;
+  }
+  for (const char* group : {"wake_lateness_us", "exec_us"}) {
+    for (const char* key : {"p50", "p99", "max"}) {
+      EXPECT_TRUE(s[group][key].is_number()) << group << "." << key;
+    }
+    EXPECT_LE(s[group]["p50"].get<double>(), s[group]["p99"].get<double>());
+    EXPECT_LE(s[group]["p99"].get<double>(), s[group]["max"].get<double>());
+  }
+  EXPECT_DOUBLE_EQ(s["period_us"].get<double>(), 10000.0);
+  EXPECT_EQ(s["loop_heap_allocations"], 0);
+  // 2 s at 100 Hz plus the controlled stop; skipped periods do not count as cycles.
+  const auto cycles = s["cycles"].get<std::uint64_t>();
+  EXPECT_GE(cycles + s["skipped_cycles"].get<std::uint64_t>(), 200U);
+  EXPECT_LT(cycles, 2000U);
+  EXPECT_NE(r.out.find("loop heap allocations"), std::string::npos);  // printed at exit
+}
+
+TEST_F(DaemonProcess, JogMovesTheSimulatedTruck) {
+  start_daemon(sim_config(), "20s");
+  wait_for([](const json& s) { return s["vehicle"]["mode"] == "ACTIVE"; }, 3.0);
+  const ProcessResult jog = ctl("jog --speed 0.5 --steer 10 --for 2");
+  ASSERT_EQ(jog.exit_code, 0) << jog.err;
+  const json moving = wait_for(
+      [](const json& s) { return s["vehicle"]["speed_mps"].get<double>() > 0.45; }, 2.0);
+  EXPECT_NEAR(moving["vehicle"]["speed_mps"].get<double>(), 0.5, 0.05);
+  EXPECT_NEAR(moving["vehicle"]["steer_deg"].get<double>(), 10.0, 0.5);
+  const json stopped = wait_for(
+      [](const json& s) {
+        return s["command"]["jog_remaining_s"].get<double>() == 0.0 &&
+               s["vehicle"]["speed_mps"].get<double>() == 0.0;
+      },
+      4.0);
+  EXPECT_EQ(stopped["vehicle"]["speed_mps"].get<double>(), 0.0);
+  const json& odo = stopped["vehicle"]["odometry"];
+  EXPECT_GT(odo["distance_m"].get<double>(), 0.6);
+  EXPECT_GT(odo["x_m"].get<double>(), 0.6);
+  EXPECT_GT(odo["yaw_deg"].get<double>(), 0.0);  // turned left
+  EXPECT_NEAR(odo["x_m"].get<double>(), stopped["sim"]["truck"]["x_m"].get<double>(), 0.05);
+  EXPECT_NEAR(odo["y_m"].get<double>(), stopped["sim"]["truck"]["y_m"].get<double>(), 0.05);
+
+  const ProcessResult text = ctl("status");
+  EXPECT_EQ(text.exit_code, 0);
+  EXPECT_NE(text.out.find("truck     mode ACTIVE"), std::string::npos) << text.out;
+  EXPECT_NE(text.out.find("odometry"), std::string::npos);
+
+  EXPECT_EQ(ctl("mast --lift 0.2 --for 1").exit_code, 0);
+  const json lifted = wait_for(
+      [](const json& s) { return s["vehicle"]["mast_height_m"].get<double>() > 0.15; }, 2.0);
+  EXPECT_GT(lifted["vehicle"]["mast_height_m"].get<double>(), 0.15);
+  EXPECT_EQ(ctl("stop").exit_code, 0);
+  EXPECT_EQ(wait_for([](const json& s) { return s["daemon"]["hold"] == "operator stop"; }, 1.0)
+                ["daemon"]["hold"],
+            "operator stop");
+
+  const ProcessResult refused = ctl("jog --speed 0.5 --steer 0 --for 99");
+  EXPECT_EQ(refused.exit_code, 1);
+  EXPECT_NE(refused.err.find("'for_s' must be in (0,"), std::string::npos) << refused.err;
+
+  ::kill(daemon_pid_, SIGTERM);  // a clean stop on SIGTERM, with the statistics written
+  EXPECT_EQ(wait_daemon(), 0);
+  EXPECT_TRUE(fs::exists(dir_ / "stats.json"));
+}
+
+// Cutting the daemon's command stream on the simulated bus: the truck reports a command timeout,
+// brakes and stands still. (The exact time bounds are checked on virtual time in lockstep_test.)
+TEST_F(DaemonProcess, CutCommandStreamStopsTheTruck) {
+  start_daemon(sim_config(), "20s");
+  wait_for([](const json& s) { return s["vehicle"]["mode"] == "ACTIVE"; }, 3.0);
+  ASSERT_EQ(ctl("jog --speed 0.5 --steer 0 --for 10").exit_code, 0);
+  wait_for([](const json& s) { return s["vehicle"]["speed_mps"].get<double>() > 0.48; }, 3.0);
+  ASSERT_EQ(ctl("sim fault --endpoint forkliftd --drop 1").exit_code, 0);
+  const json s = wait_for(
+      [](const json& st) {
+        return st["sim"]["truck"]["timeouts"].get<int>() >= 1 &&
+               st["sim"]["truck"]["speed_mps"].get<double>() == 0.0;
+      },
+      3.0);
+  const json& t = s["sim"]["truck"];
+  EXPECT_EQ(t["timeouts"], 1);
+  EXPECT_EQ(t["reason"], "COMMAND_TIMEOUT");
+  EXPECT_EQ(t["mode"], "READY");
+  EXPECT_EQ(t["speed_mps"].get<double>(), 0.0);
+  const double reaction = t["stop_started_s"].get<double>() - t["last_valid_command_s"].get<double>();
+  const double distance = t["odometer_m"].get<double>() - t["stop_start_odometer_m"].get<double>();
+  ::testing::Test::RecordProperty("reaction_s", std::to_string(reaction));
+  ::testing::Test::RecordProperty("braking_distance_m", std::to_string(distance));
+  EXPECT_GE(reaction, 0.1);
+  EXPECT_LT(distance, 0.5 * 0.5 / (2 * 1.5) + 1e-3);  // braking part of docs/sim-truck.md
+  // The daemon saw the truck drop out through the feedback it still receives.
+  EXPECT_EQ(s["vehicle"]["reason"], "COMMAND_TIMEOUT");
+  EXPECT_EQ(s["daemon"]["hold"], "truck left active mode");
+}
+
+TEST_F(DaemonProcess, CtlWithoutDaemonFailsClearly) {
+  const ProcessResult r = ctl("status");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("cannot reach forkliftd at " + socket_), std::string::npos) << r.err;
+}
+
+}  // namespace
