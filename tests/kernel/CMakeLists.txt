@@ -13,3 +13,10 @@ add_test(NAME kernel_socketcan_uml
                  $<TARGET_FILE:kernel_socketcan_tests> --gtest_color=no)
 set_tests_properties(kernel_socketcan_uml PROPERTIES LABELS "kernel" TIMEOUT 180
                      SKIP_RETURN_CODE 77)
+
+# forkliftd and the simulated truck as separate processes on vcan0, checked with candump.
+add_test(NAME kernel_daemon_vcan_uml
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/run_in_uml.sh --timeout 150
+                 --sh "bash ${CMAKE_CURRENT_SOURCE_DIR}/daemon_on_vcan.sh ${PROJECT_BINARY_DIR}")
+set_tests_properties(kernel_daemon_vcan_uml PROPERTIES LABELS "kernel" TIMEOUT 200
+                     SKIP_RETURN_CODE 77)

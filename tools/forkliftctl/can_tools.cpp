@@ -3,7 +3,9 @@
 #include <fmt/format.h>
 #include <signal.h>
 
+#include <algorithm>
 #include <atomic>
+#include <cmath>
 #include <chrono>
 #include <fstream>
 #include <iostream>
@@ -133,11 +135,22 @@ int sim_truck(const std::string& can_url, std::uint64_t seed, double max_seconds
   executor.join();
   const forklift::sim::DbwGatewayStatus& s = gateway.status();
   std::cout << fmt::format(
-      "sim truck: mode {} reason {}; accepted {} commands, rejected crc {} counter {} malformed "
-      "{}, lost {}, sent {} frames; travelled {:.3f} m\n",
-      forklift::vehicle::to_string(s.mode), forklift::vehicle::to_string(s.reason),
-      s.commands_accepted, s.rejected_bad_crc, s.rejected_repeated_counter, s.rejected_malformed,
-      s.lost_frames, s.frames_sent, model.state().odometer_m);
+      "sim truck: mode {} reason {}; activations {} timeouts {}; accepted {} commands, rejected "
+      "crc {} counter {} malformed {}, lost {}, sent {} frames; travelled {:.3f} m; speed {:.3f} "
+      "m/s\n",
+      forklift::vehicle::to_string(s.mode), forklift::vehicle::to_string(s.reason), s.activations,
+      s.timeouts, s.commands_accepted, s.rejected_bad_crc, s.rejected_repeated_counter,
+      s.rejected_malformed, s.lost_frames, s.frames_sent, model.state().odometer_m,
+      model.state().speed_mps);
+  if (s.timeouts > 0 && std::isfinite(s.stop_started_s)) {
+    double last_command = s.last_valid_s[0];
+    for (double t : s.last_valid_s) last_command = std::max(last_command, t);
+    std::cout << fmt::format(
+        "last stop: brake {:.3f} s after the last valid command at {:.3f} m/s; stopped in "
+        "{:.3f} m\n",
+        s.stop_started_s - last_command, s.stop_start_speed_mps,
+        model.state().odometer_m - s.stop_start_odometer_m);
+  }
   return 0;
 }
 

@@ -1,0 +1,57 @@
+#!/usr/bin/env bash
+# Runs inside User-Mode Linux (run_in_uml.sh --sh), with vcan0 up. The bench set-up on a real bus:
+# the simulated truck as its own process on vcan0 (`forkliftctl sim truck`), forkliftd on vcan0,
+# candump recording. Checks that
+#  - forkliftd engages the truck and `forkliftctl jog` moves it over real SocketCAN;
+#  - every frame candump saw has a correct CRC and rolling counter (`forkliftctl can check`);
+#  - killing forkliftd makes the truck time out, brake and stand still.
+# Usage: daemon_on_vcan.sh BUILD_DIR
+set -euo pipefail
+build=$1
+src=$(cd "$(dirname "$0")/../.." && pwd)
+forkliftd=$build/src/forkliftd
+ctl=$build/tools/forkliftctl
+work=$(mktemp -d /run/forklift-vcan.XXXXXX)   # /run is the guest's tmpfs: unix sockets work there
+sock=$work/ctl.sock
+sed -e 's|^can = .*|can = "socketcan:vcan0"|' -e "s|^socket = .*|socket = \"$sock\"|" \
+    "$src/config/bench.toml" > "$work/vcan.toml"
+
+fail() { echo "daemon_on_vcan: FAIL: $*"; echo "--- truck"; cat "$work/truck.out" || true;
+         echo "--- daemon"; tail -20 "$work/daemon.log" || true; exit 1; }
+
+candump -L vcan0 > "$work/candump.log" &
+candump_pid=$!
+"$ctl" sim truck --can socketcan:vcan0 --seconds 9 > "$work/truck.out" 2>&1 &
+truck_pid=$!
+"$forkliftd" --config "$work/vcan.toml" > "$work/daemon.log" 2>&1 &
+daemon_pid=$!
+
+active=""
+for _ in $(seq 1 100); do
+  if "$ctl" --socket "$sock" status --json 2>/dev/null | grep -q '"mode": "ACTIVE"'; then
+    active=yes; break
+  fi
+  sleep 0.05
+done
+[[ -n $active ]] || fail "the truck did not become ACTIVE"
+"$ctl" --socket "$sock" jog --speed 0.5 --steer 0 --for 5 || fail "jog refused"
+moving=""
+for _ in $(seq 1 100); do
+  speed=$("$ctl" --socket "$sock" status --json | sed -n 's/.*"speed_mps": \([-0-9.e]*\).*/\1/p' | head -1)
+  if awk -v v="$speed" 'BEGIN { exit !(v > 0.45) }'; then moving=yes; break; fi
+  sleep 0.05
+done
+[[ -n $moving ]] || fail "the truck did not reach 0.45 m/s (last $speed)"
+"$ctl" --socket "$sock" status
+
+kill -9 "$daemon_pid"            # the command stream stops dead
+wait "$truck_pid" || fail "sim truck exited with an error"
+kill "$candump_pid"; wait "$candump_pid" 2>/dev/null || true
+
+cat "$work/truck.out"
+grep -q "reason COMMAND_TIMEOUT" "$work/truck.out" || fail "truck did not report COMMAND_TIMEOUT"
+grep -q "timeouts 1;" "$work/truck.out" || fail "truck did not time out exactly once"
+grep -q "speed 0.000 m/s" "$work/truck.out" || fail "truck is not standing still"
+"$ctl" can check --log "$work/candump.log" || fail "candump saw bad frames"
+echo "daemon_on_vcan: OK ($(wc -l < "$work/candump.log") frames checked)"
+rm -rf "$work"
