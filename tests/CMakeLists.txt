@@ -17,3 +17,8 @@ add_subdirectory(kernel)
 if(FORKLIFT_BUILD_BENCH)
   add_subdirectory(bench)
 endif()
+
+# The systemd unit: verified and its exposure score bounded (systemd-analyze, offline).
+add_test(NAME systemd_unit_verify
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/systemd_verify.sh ${PROJECT_SOURCE_DIR} $<TARGET_FILE:forkliftd>)
+set_tests_properties(systemd_unit_verify PROPERTIES LABELS "systemd")
