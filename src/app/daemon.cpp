@@ -14,6 +14,7 @@
 #include "app/device_factory.hpp"
 #include "app/logging.hpp"
 #include "app/status_json.hpp"
+#include "app/watchdog_gate.hpp"
 #include "core/loop_executor.hpp"
 #include "hal/linux/sd_notifier.hpp"
 
@@ -170,9 +171,7 @@ int Daemon::run(std::optional<double> run_for_s, const std::string& stats_json_p
   spdlog::info("forkliftd {} serving on {}", config_.path, server.path());
 
   hal::SdNotifier notifier;
-  const double watchdog_s = notifier.watchdog_interval_s();
-  double next_ping_s = monotonic_s();
-  std::uint64_t last_heartbeat = 0;
+  WatchdogGate watchdog(notifier.watchdog_interval_s());
   bool ready_sent = false;
   bool stopping = false;
   int exit_code = 0;
@@ -199,12 +198,7 @@ int Daemon::run(std::optional<double> run_for_s, const std::string& stats_json_p
       notifier.status("running");
       ready_sent = true;
     }
-    // The watchdog is fed only while the loop makes progress: a hung loop lets systemd kill us.
-    if (watchdog_s > 0.0 && now >= next_ping_s && heartbeat != last_heartbeat) {
-      notifier.watchdog();
-      last_heartbeat = heartbeat;
-      next_ping_s = now + watchdog_s / 2.0;
-    }
+    if (watchdog.should_ping(now, heartbeat)) notifier.watchdog();
     if (control.stopped()) break;
     if (!executor.running()) {
       spdlog::error("the loop thread ended unexpectedly");

@@ -2,9 +2,12 @@
 // file, configuration errors, and bench commands moving the simulated truck of sim.toml.
 #include <gtest/gtest.h>
 #include <signal.h>
+#include <sys/socket.h>
+#include <sys/un.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
@@ -73,10 +76,12 @@ class DaemonProcess : public ::testing::Test {
     return run(std::string(FORKLIFTCTL_BIN) + " --socket " + socket_ + " " + args);
   }
 
-  void start_daemon(const fs::path& config, const std::string& run_for) {
+  void start_daemon(const fs::path& config, const std::string& run_for,
+                    const std::vector<std::pair<std::string, std::string>>& env = {}) {
     daemon_pid_ = ::fork();
     ASSERT_GE(daemon_pid_, 0);
     if (daemon_pid_ == 0) {
+      for (const auto& [name, value] : env) ::setenv(name.c_str(), value.c_str(), 1);
       const std::string log = (dir_ / "daemon.log").string();
       std::freopen(log.c_str(), "w", stderr);
       std::freopen((dir_ / "daemon.out").string().c_str(), "w", stdout);
@@ -259,6 +264,47 @@ TEST_F(DaemonProcess, CutCommandStreamStopsTheTruck) {
   // The daemon saw the truck drop out through the feedback it still receives.
   EXPECT_EQ(s["vehicle"]["reason"], "COMMAND_TIMEOUT");
   EXPECT_EQ(s["daemon"]["hold"], "truck left active mode");
+}
+
+// Type=notify: READY once the loop runs, WATCHDOG while it runs, STOPPING at the end; plain log
+// lines without timestamps when the journal is the output.
+TEST_F(DaemonProcess, TalksToSystemd) {
+  const std::string notify_path = (dir_ / "notify.sock").string();
+  const int fd = ::socket(AF_UNIX, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+  ASSERT_GE(fd, 0);
+  sockaddr_un addr{};
+  addr.sun_family = AF_UNIX;
+  std::snprintf(addr.sun_path, sizeof(addr.sun_path), "%s", notify_path.c_str());
+  ASSERT_EQ(::bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof(addr)), 0);
+  start_daemon(sim_config(), "2s",
+               {{"NOTIFY_SOCKET", notify_path}, {"WATCHDOG_USEC", "400000"},
+                {"JOURNAL_STREAM", "8:12345"}});
+  EXPECT_EQ(wait_daemon(), 0);
+  std::vector<std::string> messages;
+  char buf[512];
+  for (;;) {
+    const ssize_t n = ::recv(fd, buf, sizeof(buf), MSG_DONTWAIT);
+    if (n <= 0) break;
+    messages.emplace_back(buf, static_cast<std::size_t>(n));
+  }
+  ::close(fd);
+  const auto count = [&](const std::string& text) {
+    return std::count_if(messages.begin(), messages.end(),
+                         [&](const std::string& m) { return m.find(text) != std::string::npos; });
+  };
+  EXPECT_EQ(count("READY=1"), 1);
+  EXPECT_GE(count("STATUS="), 1);
+  EXPECT_GE(count("WATCHDOG=1"), 5);  // every 0.2 s for 2 s
+  EXPECT_EQ(count("STOPPING=1"), 1);
+  // Journal output: "<level> <message>", no timestamp.
+  std::istringstream log(slurp(dir_ / "daemon.log"));
+  std::string line;
+  int lines = 0;
+  while (std::getline(log, line)) {
+    ++lines;
+    EXPECT_TRUE(line.rfind("info ", 0) == 0 || line.rfind("warning ", 0) == 0) << line;
+  }
+  EXPECT_GT(lines, 2);
 }
 
 TEST_F(DaemonProcess, CtlWithoutDaemonFailsClearly) {

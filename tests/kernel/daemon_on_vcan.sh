@@ -3,6 +3,7 @@
 # the simulated truck as its own process on vcan0 (`forkliftctl sim truck`), forkliftd on vcan0,
 # candump recording. Checks that
 #  - forkliftd engages the truck and `forkliftctl jog` moves it over real SocketCAN;
+#  - `forkliftctl can monitor` decodes the frames with the DBC;
 #  - every frame candump saw has a correct CRC and rolling counter (`forkliftctl can check`);
 #  - killing forkliftd makes the truck time out, brake and stand still.
 # Usage: daemon_on_vcan.sh BUILD_DIR
@@ -43,6 +44,11 @@ for _ in $(seq 1 100); do
 done
 [[ -n $moving ]] || fail "the truck did not reach 0.45 m/s (last $speed)"
 "$ctl" --socket "$sock" status
+"$ctl" can monitor --iface vcan0 --count 40 > "$work/monitor.out" || fail "can monitor failed"
+grep -q "SteeringCmd" "$work/monitor.out" && grep -q "WheelReport" "$work/monitor.out" \
+  || fail "can monitor did not decode the frames: $(head -3 "$work/monitor.out")"
+! grep -q "crc=BAD" "$work/monitor.out" || fail "can monitor saw a bad CRC"
+head -9 "$work/monitor.out"
 
 kill -9 "$daemon_pid"            # the command stream stops dead
 wait "$truck_pid" || fail "sim truck exited with an error"
