@@ -30,7 +30,7 @@ forklift_layer(forklift_sim
   SOURCES ${SIM_SOURCES}
   INCLUDE_DIRS ${CMAKE_CURRENT_SOURCE_DIR}
   PUBLIC_LIBS forklift_core forklift_vehicle forklift_hokuyo forklift_hal forklift_hal_fake
-              tomlplusplus::tomlplusplus)
+              tomlplusplus::tomlplusplus Eigen3::Eigen)
 
 file(GLOB APP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/app/*.cpp)
 list(FILTER APP_SOURCES EXCLUDE REGEX ".*/main_forkliftd\\.cpp$")

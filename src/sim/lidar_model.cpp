@@ -1,0 +1,153 @@
+#include "sim/lidar_model.hpp"
+
+#include <array>
+#include <cmath>
+#include <numbers>
+#include <random>
+
+namespace forklift::sim {
+
+namespace {
+
+constexpr double kDegToRad = std::numbers::pi / 180.0;
+constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
+
+std::uint64_t splitmix(std::uint64_t x) {
+  x += 0x9e3779b97f4a7c15ULL;
+  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ULL;
+  x = (x ^ (x >> 27)) * 0x94d049bb133111ebULL;
+  return x ^ (x >> 31);
+}
+
+// Sub-stream tags, so the extrinsic draw never shares numbers with a scan's.
+constexpr std::uint64_t kExtrinsicStream = 0xe7711c5ULL;
+
+}  // namespace
+
+std::uint64_t mix_seed(std::uint64_t seed, std::uint64_t a, std::uint64_t b) {
+  return splitmix(splitmix(splitmix(seed) ^ a) ^ b);
+}
+
+double LidarGeometry::angle_of_step(int step) const {
+  return static_cast<double>(step - afrt) * 2.0 * std::numbers::pi / static_cast<double>(ares);
+}
+
+Eigen::Isometry3d carriage_in_site(const CarriagePose& p) {
+  Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
+  t.translate(Eigen::Vector3d(p.x_m, p.y_m, 0.0));
+  t.rotate(Eigen::AngleAxisd(p.yaw_rad, Eigen::Vector3d::UnitZ()));
+  t.rotate(Eigen::AngleAxisd(p.tilt_rad, Eigen::Vector3d::UnitY()));
+  t.translate(Eigen::Vector3d(0.0, 0.0, p.mast_height_m));
+  return t;
+}
+
+Eigen::Isometry3d mount_transform(const Mount& m) {
+  Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
+  t.translate(Eigen::Vector3d(m.x_m, m.y_m, m.z_m));
+  t.rotate(Eigen::AngleAxisd(m.yaw_rad, Eigen::Vector3d::UnitZ()));
+  t.rotate(Eigen::AngleAxisd(m.pitch_rad, Eigen::Vector3d::UnitY()));
+  t.rotate(Eigen::AngleAxisd(m.roll_rad, Eigen::Vector3d::UnitX()));
+  return t;
+}
+
+Eigen::Isometry3d sensor_in_site(const CarriagePose& pose, const Mount& mount) {
+  return carriage_in_site(pose) * mount_transform(mount);
+}
+
+LidarModel::LidarModel(const RayCaster& caster, const NoiseSpec& noise, std::uint32_t sensor_id,
+                       LidarGeometry geometry)
+    : caster_(caster), noise_(noise), sensor_id_(sensor_id), geometry_(geometry) {
+  std::mt19937_64 rng(mix_seed(noise.seed, kExtrinsicStream, sensor_id));
+  std::normal_distribution<double> normal(0.0, 1.0);
+  const double yaw = normal(rng) * noise.extrinsic_yaw_sigma_deg * kDegToRad;
+  const double pitch = normal(rng) * noise.extrinsic_pitch_sigma_deg * kDegToRad;
+  const double roll = normal(rng) * noise.extrinsic_roll_sigma_deg * kDegToRad;
+  Eigen::Vector3d offset;
+  for (int i = 0; i < 3; ++i) offset[i] = normal(rng) * noise.extrinsic_offset_sigma_m;
+  extrinsic_error_ = mount_transform(Mount{offset.x(), offset.y(), offset.z(), roll, pitch, yaw});
+}
+
+void LidarModel::cast_all(const Eigen::Isometry3d& pose, hokuyo::Scan& out) const {
+  const std::uint16_t n = geometry_.steps();
+  out.sensor_id = sensor_id_;
+  out.first_step = geometry_.amin;
+  out.count = n;
+  out.angle_min_rad = geometry_.angle_of_step(geometry_.amin);
+  out.angle_increment_rad = 2.0 * std::numbers::pi / geometry_.ares;
+  out.time_increment_s = geometry_.scan_period_s / geometry_.ares;
+  out.range_min_m = geometry_.dmin_m;
+  out.range_max_m = geometry_.dmax_m;
+  out.has_intensity = true;
+  out.echoes = 1;
+  const Eigen::Matrix3d r = pose.linear();
+  const Eigen::Vector3d origin = pose.translation();
+  for (std::uint16_t i = 0; i < n; ++i) {
+    const double a = out.angle_min_rad + i * out.angle_increment_rad;
+    Ray ray{origin, r * Eigen::Vector3d(std::cos(a), std::sin(a), 0.0)};
+    const Hit hit = caster_.cast(ray, noise_.max_range_m);
+    out.extra_echoes_m[i] = {kNaN, kNaN};
+    if (!hit.hit()) {
+      out.ranges_m[i] = kNaN;
+      out.codes[i] = hokuyo::RangeCode::kNoObject;
+      out.intensities[i] = 0.0f;
+    } else if (hit.distance_m < noise_.near_limit_m) {
+      out.ranges_m[i] = kNaN;
+      out.codes[i] = hokuyo::RangeCode::kTooNear;
+      out.intensities[i] = 0.0f;
+    } else {
+      out.ranges_m[i] = static_cast<float>(hit.distance_m);
+      out.codes[i] = hokuyo::RangeCode::kValid;
+      // A diffuse surface: brighter when near and seen face-on.
+      const double cos_incidence = std::abs(hit.normal.dot(ray.direction));
+      out.intensities[i] = static_cast<float>(std::round(
+          200.0 + 9000.0 * hit.reflectivity * cos_incidence / (1.0 + 0.1 * hit.distance_m)));
+    }
+  }
+}
+
+void LidarModel::render_truth(const Eigen::Isometry3d& sensor_pose, hokuyo::Scan& out) const {
+  cast_all(sensor_pose, out);
+}
+
+void LidarModel::render(const Eigen::Isometry3d& sensor_pose, std::uint64_t scan_index,
+                        hokuyo::Scan& out) const {
+  cast_all(sensor_pose * extrinsic_error_, out);
+  const std::uint16_t n = out.count;
+  std::mt19937_64 rng(mix_seed(noise_.seed, sensor_id_, scan_index));
+  std::uniform_real_distribution<double> uniform(0.0, 1.0);
+  std::normal_distribution<double> normal(0.0, 1.0);
+
+  if (noise_.mixed_pixels && n > 1) {
+    // A beam straddling a depth edge averages the near and the far surface: one of the two beams
+    // next to each edge returns a range between them. Decided on the noise-free ranges.
+    std::array<float, hokuyo::kMaxSteps> mixed = out.ranges_m;
+    for (std::uint16_t i = 0; i + 1 < n; ++i) {
+      if (!out.valid(i) || !out.valid(i + 1u)) continue;
+      const float a = out.ranges_m[i];
+      const float b = out.ranges_m[i + 1u];
+      if (std::abs(a - b) < noise_.mixed_pixel_min_jump_m) continue;
+      if (uniform(rng) >= noise_.mixed_pixel_probability) continue;
+      const std::size_t which = uniform(rng) < 0.5 ? i : i + 1u;
+      const double w = uniform(rng);
+      mixed[which] = static_cast<float>(std::min(a, b) + w * std::abs(a - b));
+    }
+    out.ranges_m = mixed;
+  }
+  for (std::uint16_t i = 0; i < n; ++i) {
+    // Draw for every step, valid or not, so one beam's fate does not shift its neighbours' noise.
+    const double g = normal(rng);
+    const double u = uniform(rng);
+    if (!out.valid(i)) continue;
+    if (u < noise_.dropout) {
+      out.ranges_m[i] = kNaN;
+      out.codes[i] = hokuyo::RangeCode::kNoObject;
+      out.intensities[i] = 0.0f;
+      continue;
+    }
+    const double sigma = out.ranges_m[i] < 10.0f ? noise_.range_sigma_m : noise_.range_sigma_far_m;
+    const double r = std::max(static_cast<double>(out.range_min_m), out.ranges_m[i] + g * sigma);
+    out.ranges_m[i] = static_cast<float>(r);
+  }
+}
+
+}  // namespace forklift::sim

@@ -1,0 +1,104 @@
+#include "sim/ray_caster.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+
+#include "sim/scene.hpp"
+
+namespace forklift::sim {
+namespace {
+
+Aabb box(double x0, double x1, double y0, double y1, double z0, double z1) {
+  return Aabb{Eigen::Vector3d(x0, y0, z0), Eigen::Vector3d(x1, y1, z1)};
+}
+
+TEST(RayBoxEntry, HandComputedDistances) {
+  int axis = -1;
+  // Straight ahead onto the face x = 2.
+  EXPECT_DOUBLE_EQ(ray_box_entry({0, 0, 0}, {1, 0, 0}, box(2, 3, -1, 1, -1, 1), 100.0, axis), 2.0);
+  EXPECT_EQ(axis, 0);
+  // 45 degrees onto the corner region: enters at (1, 1) through the x and y faces at once.
+  const Eigen::Vector3d diag = Eigen::Vector3d(1, 1, 0).normalized();
+  EXPECT_NEAR(ray_box_entry({0, 0, 0}, diag, box(1, 2, 1, 2, -1, 1), 100.0, axis), std::sqrt(2.0),
+              1e-12);
+  // 45 degrees, entering through the y face: box x [0, 5], y [2, 3] -> hits y = 2 at x = 2.
+  EXPECT_NEAR(ray_box_entry({0, 0, 0}, diag, box(0, 5, 2, 3, -1, 1), 100.0, axis),
+              2.0 * std::sqrt(2.0), 1e-12);
+  EXPECT_EQ(axis, 1);
+  // From above: z face at 1 from origin z = 4 looking down.
+  EXPECT_DOUBLE_EQ(ray_box_entry({0.5, 0.5, 4}, {0, 0, -1}, box(0, 1, 0, 1, 0, 1), 100.0, axis),
+                   3.0);
+  EXPECT_EQ(axis, 2);
+  // Misses: beside, behind, parallel outside the slab, beyond the range.
+  EXPECT_LT(ray_box_entry({0, 0, 0}, {1, 0, 0}, box(2, 3, 0.5, 1, -1, 1), 100.0, axis), 0.0);
+  EXPECT_LT(ray_box_entry({0, 0, 0}, {-1, 0, 0}, box(2, 3, -1, 1, -1, 1), 100.0, axis), 0.0);
+  EXPECT_LT(ray_box_entry({0, 0, 2}, {1, 0, 0}, box(2, 3, -1, 1, -1, 1), 100.0, axis), 0.0);
+  EXPECT_LT(ray_box_entry({0, 0, 0}, {1, 0, 0}, box(2, 3, -1, 1, -1, 1), 1.5, axis), 0.0);
+  // Starting inside: entry at 0.
+  EXPECT_DOUBLE_EQ(ray_box_entry({2.5, 0, 0}, {1, 0, 0}, box(2, 3, -1, 1, -1, 1), 100.0, axis),
+                   0.0);
+}
+
+TEST(RayCaster, PosedObjectsAndGround) {
+  Scene scene;
+  ClutterBox c;
+  c.x_m = 5.0;
+  c.y_m = 0.0;
+  c.yaw_rad = std::numbers::pi / 2;  // its 2 m length now lies along y, its 1 m width along x
+  c.length_m = 2.0;
+  c.width_m = 1.0;
+  c.height_m = 1.0;
+  scene.objects.push_back(make_clutter(c, 0));
+  const RayCaster caster(scene);
+  EXPECT_EQ(caster.object_count(), 1u);
+
+  const Hit front = caster.cast(Ray{{0, 0, 0.5}, {1, 0, 0}}, 30.0);
+  ASSERT_TRUE(front.hit());
+  EXPECT_NEAR(front.distance_m, 4.5, 1e-12);
+  EXPECT_EQ(front.object, 0);
+  EXPECT_NEAR(front.normal.x(), -1.0, 1e-12);
+  // 0.9 m to the left still hits (half length 1 m along y), 1.1 m misses.
+  const Eigen::Vector3d d1 = Eigen::Vector3d(4.5, 0.9, 0).normalized();
+  EXPECT_NEAR(caster.cast(Ray{{0, 0, 0.5}, d1}, 30.0).distance_m, std::hypot(4.5, 0.9), 1e-9);
+  const Eigen::Vector3d d2 = Eigen::Vector3d(4.5, 1.1, 0).normalized();
+  EXPECT_FALSE(caster.cast(Ray{{0, 0, 0.5}, d2}, 30.0).hit());
+  // Over the box, down onto the ground 45 degrees away: sqrt(2) * height.
+  const Eigen::Vector3d down = Eigen::Vector3d(-1, 0, -1).normalized();
+  const Hit ground = caster.cast(Ray{{0, 0, 2.0}, down}, 30.0);
+  ASSERT_TRUE(ground.hit());
+  EXPECT_EQ(ground.object, Hit::kGround);
+  EXPECT_NEAR(ground.distance_m, 2.0 * std::sqrt(2.0), 1e-12);
+  // Onto the top of the box from above.
+  EXPECT_NEAR(caster.cast(Ray{{5, 0, 3}, {0, 0, -1}}, 30.0).distance_m, 2.0, 1e-12);
+  // Out of range.
+  EXPECT_FALSE(caster.cast(Ray{{0, 0, 0.5}, {1, 0, 0}}, 4.0).hit());
+}
+
+TEST(RayCaster, NearestOfSeveralParts) {
+  Scene scene;
+  PalletSpec spec;  // EPAL at x = 3 facing +x
+  spec.x_m = 3.0;
+  scene.objects.push_back(make_pallet(spec, 0.0));
+  const RayCaster caster(scene);
+  EXPECT_EQ(caster.part_count(), scene.objects[0].parts.size());
+  // Block height: hits the centre block's front face at x = 3.
+  const Hit block = caster.cast(Ray{{0, 0, 0.06}, {1, 0, 0}}, 30.0);
+  ASSERT_TRUE(block.hit());
+  EXPECT_NEAR(block.distance_m, 3.0, 1e-12);
+  EXPECT_EQ(scene.objects[0].parts[block.part].kind, PartKind::kBlock);
+  // Through the left opening at slot height: nothing until far away.
+  EXPECT_FALSE(caster.cast(Ray{{0, 0.26375, 0.06}, {1, 0, 0}}, 30.0).hit());
+  // At 0.13 m the ray meets the top deck's front board.
+  const Hit deck = caster.cast(Ray{{0, 0.26375, 0.13}, {1, 0, 0}}, 30.0);
+  ASSERT_TRUE(deck.hit());
+  EXPECT_EQ(scene.objects[0].parts[deck.part].kind, PartKind::kDeckBoard);
+  // At 0.01 m the bottom board.
+  const Hit bottom = caster.cast(Ray{{0, 0.26375, 0.01}, {1, 0, 0}}, 30.0);
+  ASSERT_TRUE(bottom.hit());
+  EXPECT_EQ(scene.objects[0].parts[bottom.part].kind, PartKind::kBottomBoard);
+}
+
+}  // namespace
+}  // namespace forklift::sim
