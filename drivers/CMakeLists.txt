@@ -11,7 +11,7 @@ if(HOKUYO_SOURCES)
   forklift_layer(forklift_hokuyo
     SOURCES ${HOKUYO_SOURCES}
     INCLUDE_DIRS ${CMAKE_CURRENT_SOURCE_DIR}
-    PUBLIC_LIBS forklift_hal)
+    PUBLIC_LIBS forklift_hal forklift_core)
 else()
   add_library(forklift_hokuyo INTERFACE)
   target_include_directories(forklift_hokuyo INTERFACE ${CMAKE_CURRENT_SOURCE_DIR})
