@@ -112,7 +112,7 @@ class Table {
       fail(n->source(), fmt::format("'{}' must be an array of {} numbers", qualified(key), N));
     }
     for (std::size_t i = 0; i < N; ++i) {
-      const toml::node& element = *array->get(i);
+      const toml::node& element = (*array)[i];
       if (!element.is_number()) {
         fail(element.source(),
              fmt::format("'{}' must be an array of {} numbers", qualified(key), N));
@@ -182,11 +182,11 @@ std::vector<FaceBlock> read_face(Table& t) {
   if (array == nullptr || array->empty()) bad(*n);
   for (const toml::node& element : *array) {
     const toml::array* pair = element.as_array();
-    if (pair == nullptr || pair->size() != 2 || !pair->get(0)->is_number() ||
-        !pair->get(1)->is_number()) {
+    if (pair == nullptr || pair->size() != 2 || !(*pair)[0].is_number() ||
+        !(*pair)[1].is_number()) {
       bad(element);
     }
-    FaceBlock b{*pair->get(0)->value<double>(), *pair->get(1)->value<double>()};
+    FaceBlock b{*(*pair)[0].value<double>(), *(*pair)[1].value<double>()};
     if (!(b.width_m > 0.0)) t.fail(element.source(), "'pallet.face' block widths must be > 0");
     face.push_back(b);
   }

@@ -48,5 +48,6 @@ inline CLI::App* command_group(CLI::App& parent, const std::string& name,
 void add_daemon_commands(CLI::App& app, CommandRegistry& registry, const Globals& globals);
 void add_can_commands(CLI::App& app, CommandRegistry& registry);
 void add_sim_truck_commands(CLI::App& app, CommandRegistry& registry, const Globals& globals);
+void add_sim_hokuyo_commands(CLI::App& app, CommandRegistry& registry);
 
 }  // namespace forkliftctl
