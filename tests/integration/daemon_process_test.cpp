@@ -2,12 +2,14 @@
 // file, configuration errors, and bench commands moving the simulated truck of sim.toml.
 #include <gtest/gtest.h>
 #include <signal.h>
+#include <poll.h>
 #include <sys/socket.h>
 #include <sys/un.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
@@ -276,17 +278,25 @@ TEST_F(DaemonProcess, TalksToSystemd) {
   addr.sun_family = AF_UNIX;
   std::snprintf(addr.sun_path, sizeof(addr.sun_path), "%s", notify_path.c_str());
   ASSERT_EQ(::bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof(addr)), 0);
+  // Read while the daemon runs: a full datagram queue would block its sd_notify() calls.
+  std::vector<std::string> messages;
+  std::atomic<bool> done{false};
+  std::thread reader([&] {
+    char buf[512];
+    while (!done.load()) {
+      pollfd p{fd, POLLIN, 0};
+      if (::poll(&p, 1, 50) <= 0) continue;
+      const ssize_t n = ::recv(fd, buf, sizeof(buf), 0);
+      if (n > 0) messages.emplace_back(buf, static_cast<std::size_t>(n));
+    }
+  });
   start_daemon(sim_config(), "2s",
                {{"NOTIFY_SOCKET", notify_path}, {"WATCHDOG_USEC", "400000"},
                 {"JOURNAL_STREAM", "8:12345"}});
   EXPECT_EQ(wait_daemon(), 0);
-  std::vector<std::string> messages;
-  char buf[512];
-  for (;;) {
-    const ssize_t n = ::recv(fd, buf, sizeof(buf), MSG_DONTWAIT);
-    if (n <= 0) break;
-    messages.emplace_back(buf, static_cast<std::size_t>(n));
-  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  done.store(true);
+  reader.join();
   ::close(fd);
   const auto count = [&](const std::string& text) {
     return std::count_if(messages.begin(), messages.end(),

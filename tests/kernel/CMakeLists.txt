@@ -18,5 +18,6 @@ set_tests_properties(kernel_socketcan_uml PROPERTIES LABELS "kernel" TIMEOUT 180
 add_test(NAME kernel_daemon_vcan_uml
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/run_in_uml.sh --timeout 150
                  --sh "bash ${CMAKE_CURRENT_SOURCE_DIR}/daemon_on_vcan.sh ${PROJECT_BINARY_DIR}")
+# RUN_SERIAL: two UML guests booting together on two cores starve the processes under test.
 set_tests_properties(kernel_daemon_vcan_uml PROPERTIES LABELS "kernel" TIMEOUT 200
-                     SKIP_RETURN_CODE 77)
+                     SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)

@@ -14,7 +14,11 @@ forkliftd=$build/src/forkliftd
 ctl=$build/tools/forkliftctl
 work=$(mktemp -d /run/forklift-vcan.XXXXXX)   # /run is the guest's tmpfs: unix sockets work there
 sock=$work/ctl.sock
+# UML's timers are coarse and CI runs it beside other work: a feedback gap of 100 ms is common
+# there, so the daemon's feedback timeout is relaxed to 0.5 s for this test (the truck keeps its
+# own 100 ms command timeout, which is what the test checks).
 sed -e 's|^can = .*|can = "socketcan:vcan0"|' -e "s|^socket = .*|socket = \"$sock\"|" \
+    -e 's|^feedback_timeout_s = .*|feedback_timeout_s = 0.5|' \
     "$src/config/bench.toml" > "$work/vcan.toml"
 
 fail() { echo "daemon_on_vcan: FAIL: $*"; echo "--- truck"; cat "$work/truck.out" || true;
@@ -27,24 +31,25 @@ truck_pid=$!
 "$forkliftd" --config "$work/vcan.toml" > "$work/daemon.log" 2>&1 &
 daemon_pid=$!
 
-active=""
-for _ in $(seq 1 100); do
-  if "$ctl" --socket "$sock" status --json 2>/dev/null | grep -q '"mode": "ACTIVE"'; then
-    active=yes; break
+ready=""
+for _ in $(seq 1 200); do
+  if "$ctl" --socket "$sock" status --json 2>/dev/null | grep -q -e '"mode": "ACTIVE"' -e '"mode": "READY"'; then
+    ready=yes; break
   fi
   sleep 0.05
 done
-[[ -n $active ]] || fail "the truck did not become ACTIVE"
+[[ -n $ready ]] || fail "no feedback from the truck"
+# A jog is also the operator's request to engage (the enable edge), whatever happened before.
 "$ctl" --socket "$sock" jog --speed 0.5 --steer 0 --for 5 || fail "jog refused"
 moving=""
-for _ in $(seq 1 100); do
+for _ in $(seq 1 200); do
   speed=$("$ctl" --socket "$sock" status --json | sed -n 's/.*"speed_mps": \([-0-9.e]*\).*/\1/p' | head -1)
   if awk -v v="$speed" 'BEGIN { exit !(v > 0.45) }'; then moving=yes; break; fi
   sleep 0.05
 done
 [[ -n $moving ]] || fail "the truck did not reach 0.45 m/s (last $speed)"
 "$ctl" --socket "$sock" status
-"$ctl" can monitor --iface vcan0 --count 40 > "$work/monitor.out" || fail "can monitor failed"
+"$ctl" can monitor --iface vcan0 --count 200 --seconds 5 > "$work/monitor.out" || fail "can monitor failed"
 grep -q "SteeringCmd" "$work/monitor.out" && grep -q "WheelReport" "$work/monitor.out" \
   || fail "can monitor did not decode the frames: $(head -3 "$work/monitor.out")"
 ! grep -q "crc=BAD" "$work/monitor.out" || fail "can monitor saw a bad CRC"
