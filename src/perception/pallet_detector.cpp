@@ -1,0 +1,353 @@
+#include "perception/pallet_detector.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace forklift::perception {
+
+namespace {
+
+constexpr const char* kFewVoiPoints = "too few points in the volume of interest";
+constexpr const char* kFewFacePoints = "too few points on the face";
+constexpr const char* kEdgeFailed = "no edge found";
+constexpr const char* kNotClassified = "features out of bounds";
+
+// Point spacing along a face at `centre` with unit normal `n`, for beams `increment` apart.
+double face_spacing(const Vec2& centre, const Vec2& n, double increment) {
+  const double r = centre.norm();
+  if (r <= 0.0) return 0.0;
+  const double incidence = std::abs(n.dot(centre)) / r;
+  return r * std::abs(increment) / std::max(0.25, incidence);
+}
+
+}  // namespace
+
+PalletDetector::PalletDetector(PalletDetectorConfig config)
+    : config_(std::move(config)),
+      ws_(hokuyo::kMaxSteps),
+      hough_(config_.hough),
+      voi_pts_(hokuyo::kMaxSteps),
+      box_pts_(hokuyo::kMaxSteps),
+      fit_pts_(hokuyo::kMaxSteps),
+      set_pts_(hokuyo::kMaxSteps),
+      voi_steps_(hokuyo::kMaxSteps),
+      residual_(hokuyo::kMaxSteps) {}
+
+PalletDetection PalletDetector::detect(const hokuyo::Scan& scan, const Voi& voi) {
+  const PointSet pts = converter_.convert(scan);
+  return detect_points(pts, voi, scan.angle_increment_rad);
+}
+
+PalletDetection PalletDetector::detect_points(const PointSet& points, const Voi& voi,
+                                              double angle_increment_rad) {
+  PointSet in_voi{voi_pts_, voi_steps_, 0};
+  cull_to_voi(points, voi, in_voi);
+  if (in_voi.size < config_.min_points) {
+    PalletDetection d;
+    d.reason = kFewVoiPoints;
+    d.voi_points = in_voi.size;
+    return d;
+  }
+  PalletDetection d = config_.estimator == FaceEstimator::kHough
+                          ? detect_hough(in_voi, voi, angle_increment_rad)
+                          : detect_edgefind(in_voi, voi, angle_increment_rad);
+  d.voi_points = in_voi.size;
+  return d;
+}
+
+bool PalletDetector::measure_slots(const Vec2& centre, const Vec2& along, double spacing,
+                                   PalletFeatures& f, const char*& reason) {
+  const double off = config_.slot_probe_offset_m;
+  // DISTFIND along `dir` from `origin` over the box points on one side of it; the paper's sets
+  // X2..X5 (section V), built one at a time in set_pts_.
+  const auto probe = [&](const Vec2& origin, const Vec2& dir, bool beyond, double& rho) {
+    std::size_t k = 0;
+    for (std::size_t i = 0; i < box_count_; ++i) {
+      const Vec2 q = box_pts_[i] - origin;
+      const bool is_beyond = dir.dot(q) >= 0.0;
+      if (is_beyond == beyond) set_pts_[k++] = q;
+    }
+    const Vec2 a = beyond ? dir : Vec2(-dir);
+    if (k == 1 && config_.single_point_slots) {
+      // One return (a stringer at range): LP (1) with nu = 1 is then solved by that point.
+      rho = a.dot(set_pts_[0]) - (config_.refine_face ? 0.5 * spacing : 0.0);
+      return true;
+    }
+    auto r = dist_find(config_.slot_nu, a, std::span<const Vec2>(set_pts_.data(), k), ws_,
+                       config_.selection);
+    if (!r) return false;
+    rho = *r - (config_.refine_face ? 0.5 * config_.slot_nu * spacing : 0.0);
+    return true;
+  };
+  const Vec2 left_origin = centre + along * off;
+  const Vec2 right_origin = centre - along * off;
+  double rho = 0.0;
+  if (!probe(left_origin, along, true, rho))
+    return reason = "too few points beyond the left slot", false;
+  f.far_left = off + rho;
+  if (!probe(left_origin, along, false, rho))
+    return reason = "too few points inside the left slot", false;
+  f.near_left = off - rho;
+  if (!probe(right_origin, Vec2(-along), true, rho))
+    return reason = "too few points beyond the right slot", false;
+  f.far_right = off + rho;
+  if (!probe(right_origin, Vec2(-along), false, rho))
+    return reason = "too few points inside the right slot", false;
+  f.near_right = off - rho;
+  f.slot_width_left = f.far_left - f.near_left;
+  f.slot_width_right = f.far_right - f.near_right;
+  f.slot_center_left = 0.5 * (f.far_left + f.near_left);
+  f.slot_center_right = -0.5 * (f.far_right + f.near_right);
+  return true;
+}
+
+PalletDetection PalletDetector::detect_edgefind(const PointSet& voi_points, const Voi& voi,
+                                                double increment) {
+  PalletDetection d;
+  const double bearing = std::atan2(voi.y_m, voi.x_m);
+  EdgeSweep sweep{config_.edge_nu, bearing - config_.sweep_half_span_rad,
+                  bearing + config_.sweep_half_span_rad, config_.edge_normals, config_.selection};
+  const auto edge = edge_find(sweep, voi_points.view(), ws_);
+  if (!edge) {
+    d.reason = kEdgeFailed;
+    return d;
+  }
+  Vec2 centre = edge->midpoint;
+  Vec2 n = edge->normal;
+  Vec2 u = edge->direction;
+  double width = edge->width;
+
+  // The box of depth epsilon and the edge's width (plus a margin) around the edge.
+  box_count_ = 0;
+  const double half_depth = 0.5 * config_.box_depth_m;
+  // EDGEFIND's ends are nu-point averages, up to nu spacings inside the face (sparse stringers).
+  const double half_width =
+      0.5 * width + config_.box_margin_m + config_.edge_nu * face_spacing(centre, n, increment);
+  for (std::size_t i = 0; i < voi_points.size; ++i) {
+    const Vec2 q = voi_points.points[i] - centre;
+    if (std::abs(n.dot(q)) <= half_depth && std::abs(u.dot(q)) <= half_width) {
+      box_pts_[box_count_++] = voi_points.points[i];
+    }
+  }
+  d.face_points = box_count_;
+  if (box_count_ < config_.min_points) {
+    d.reason = kFewFacePoints;
+    return d;
+  }
+
+  double spacing = face_spacing(centre, n, increment);
+  if (config_.refine_face) {
+    // The candidate face returns: within epsilon/2 of the edge and as far along it as the widest
+    // pallet face reaches from EDGEFIND's centre (its ends are nu-point averages and can sit
+    // inside the face by more than a sparse stringer).
+    const Vec2 c0 = centre;
+    const double reach =
+        std::max(half_width, 0.5 * config_.classifier.face_width.max) + config_.box_margin_m;
+    // Deep enough for the ends of a face whose normal is off by the whole search span.
+    const double span = config_.refine_coarse_step_rad * config_.refine_coarse_steps;
+    const double cand_depth = half_depth + reach * std::sin(span);
+    std::size_t m_count = 0;
+    for (std::size_t i = 0; i < voi_points.size; ++i) {
+      const Vec2 q = voi_points.points[i] - c0;
+      if (std::abs(n.dot(q)) <= cand_depth && std::abs(u.dot(q)) <= reach) {
+        fit_pts_[m_count++] = voi_points.points[i];
+      }
+    }
+    const std::span<const Vec2> cand(fit_pts_.data(), m_count);
+    // Orientation by consensus: around EDGEFIND's normal, the normal whose closest edge
+    // (DISTFIND) has the most returns on it. Block sides seen through the slots (long on
+    // stringer pallets) tilt EDGEFIND's z_j by degrees; they never lie on the face line.
+    // DISTFIND's soft minimum sits about 2 sigmas in front of a noisy face: the band counted as
+    // "on the line" runs from 1 sigma before it to 5 behind.
+    const double band_lo = 1.0 * config_.range_sigma_m, band_hi = 5.0 * config_.range_sigma_m;
+    const double tight = 2.0 * config_.range_sigma_m;
+    double best_theta = std::atan2(n.y(), n.x()), best_rho = n.dot(c0);
+    std::size_t best_count = 0;
+    const auto search = [&](double theta0, double step, int steps) {
+      for (int j = -steps; j <= steps; ++j) {
+        const double th = theta0 + step * j;
+        const Vec2 a{std::cos(th), std::sin(th)};
+        auto rho = dist_find(config_.edge_nu, a, cand, ws_, config_.selection);
+        if (!rho) return;
+        // The face's own offset: the median projection in the band; then count the returns
+        // within 2 sigmas of it (a tilted line through one block and its side scores less).
+        std::size_t in_band = 0;
+        for (const Vec2& p : cand) {
+          const double e = a.dot(p) - *rho;
+          if (e >= -band_lo && e <= band_hi) residual_[in_band++] = e;
+        }
+        if (in_band == 0) continue;
+        const auto mid = residual_.begin() + static_cast<std::ptrdiff_t>(in_band / 2);
+        std::nth_element(residual_.begin(), mid,
+                         residual_.begin() + static_cast<std::ptrdiff_t>(in_band));
+        const double offset = *rho + *mid;
+        std::size_t count = 0;
+        for (const Vec2& p : cand) {
+          count += std::abs(a.dot(p) - offset) <= tight ? 1u : 0u;
+        }
+        if (count > best_count) {
+          best_count = count;
+          best_theta = th;
+          best_rho = offset;
+        }
+      }
+    };
+    // Coarse to fine: EDGEFIND's normal first (j = 0 wins ties), then around the best.
+    search(best_theta, config_.refine_coarse_step_rad, config_.refine_coarse_steps);
+    search(best_theta, config_.refine_fine_step_rad, config_.refine_fine_steps);
+    // Total least squares on the returns near that line, narrowing from 3 to 2.5 sigmas.
+    Vec2 fn{std::cos(best_theta), std::sin(best_theta)};
+    Vec2 fm = fn * best_rho + u * u.dot(c0);
+    for (const double sigmas : {3.0, 2.5}) {
+      const double tol = std::max(sigmas * config_.range_sigma_m, 0.005);
+      std::size_t k = 0;
+      for (const Vec2& p : cand) {
+        if (std::abs(fn.dot(p - fm)) <= tol) box_pts_[k++] = p;
+      }
+      auto refit = line_fit(std::span<const Vec2>(box_pts_.data(), k));
+      if (k < config_.min_points || !refit) break;
+      fn = refit->normal;
+      fm = refit->midpoint;
+    }
+    n = fn;
+    u = Vec2{-fn.y(), fn.x()};
+    spacing = face_spacing(fm, n, increment);
+    // The face extent: the returns within the box depth of the refined line (an end stringer at
+    // range may be one mixed pixel behind the face), each end pushed out by half a spacing (the
+    // extreme return sits on average that far inside the true end). Then the box of depth
+    // epsilon around the refined face, for the slots.
+    const double on_line = half_depth;
+    double lo = 0.0, hi = 0.0;
+    bool any = false;
+    for (const Vec2& p : cand) {
+      if (std::abs(n.dot(p - fm)) > on_line) continue;
+      const double t = u.dot(p - fm);
+      lo = any ? std::min(lo, t) : t;
+      hi = any ? std::max(hi, t) : t;
+      any = true;
+    }
+    box_count_ = 0;
+    for (std::size_t i = 0; i < voi_points.size; ++i) {
+      const Vec2 q = voi_points.points[i] - fm;
+      const double t = u.dot(q);
+      if (std::abs(n.dot(q)) <= half_depth && t >= lo - config_.box_margin_m &&
+          t <= hi + config_.box_margin_m) {
+        box_pts_[box_count_++] = voi_points.points[i];
+      }
+    }
+    d.face_points = box_count_;
+    centre = fm + u * (0.5 * (lo + hi));
+    width = hi - lo + spacing;
+  }
+  d.features.face_width = width;
+  if (!measure_slots(centre, u, spacing, d.features, d.reason)) return d;
+  d.classification = classify(d.features, config_.classifier);
+  if (!d.classification.accepted) {
+    d.reason = d.classification.rejection.reason;
+    return d;
+  }
+  // Symmetric slots locate the centre independently of the face ends; average both estimates.
+  const double shift = config_.refine_face
+                           ? 0.25 * (d.features.slot_center_left + d.features.slot_center_right)
+                           : 0.0;
+  centre += u * shift;
+  d.detected = true;
+  d.reason = "";
+  d.x_m = centre.x();
+  d.y_m = centre.y();
+  d.yaw_rad = std::atan2(n.y(), n.x());
+  d.width_m = width;
+  d.left = {d.features.slot_center_left - shift, d.features.slot_width_left};
+  d.right = {d.features.slot_center_right - shift, d.features.slot_width_right};
+  return d;
+}
+
+PalletDetection PalletDetector::detect_hough(const PointSet& voi_points, const Voi& voi,
+                                             double increment) {
+  PalletDetection d;
+  const Vec2 c{voi.x_m, voi.y_m};
+  const double bearing = std::atan2(c.y(), c.x());
+  const double range = c.norm();
+  const auto face =
+      hough_.estimate(voi_points.view(), bearing - config_.sweep_half_span_rad,
+                      bearing + config_.sweep_half_span_rad, std::max(0.0, range - voi.radius_m),
+                      range + voi.radius_m, range * std::abs(increment));
+  if (!face) {
+    d.reason = face.error().what;
+    return d;
+  }
+  d.face_points = face->inliers;
+  const auto& lo = face->seg_lo;
+  const auto& hi = face->seg_hi;
+  const std::size_t last = face->segments - 1;
+  const double t_right = lo[0];
+  const double t_left = hi[last];
+  const double t_mid = 0.5 * (t_left + t_right);
+  PalletFeatures& f = d.features;
+  f.face_width = (face->left_end - face->right_end).norm();
+  // Segments run right to left; the slots are the gaps between consecutive ones.
+  f.near_right = t_mid - lo[1];
+  f.far_right = t_mid - hi[0];
+  f.near_left = hi[last - 1] - t_mid;
+  f.far_left = lo[last] - t_mid;
+  f.slot_width_left = f.far_left - f.near_left;
+  f.slot_width_right = f.far_right - f.near_right;
+  f.slot_center_left = 0.5 * (f.far_left + f.near_left);
+  f.slot_center_right = -0.5 * (f.far_right + f.near_right);
+  d.classification = classify(f, config_.classifier);
+  if (!d.classification.accepted) {
+    d.reason = d.classification.rejection.reason;
+    return d;
+  }
+  // Seed 001: alpha = asin(delta d / nominal width), the sign from which end is farther.
+  const double nominal =
+      config_.classifier.types[static_cast<std::size_t>(d.classification.type_index)]
+          .face_width.nominal;
+  const double dd = face->left_end.x() - face->right_end.x();
+  const double yaw = -std::asin(std::clamp(dd / nominal, -1.0, 1.0));
+  const Vec2 centre = 0.5 * (face->left_end + face->right_end);
+  d.detected = true;
+  d.reason = "";
+  d.x_m = centre.x();
+  d.y_m = centre.y();
+  d.yaw_rad = yaw;
+  d.width_m = f.face_width;
+  d.left = {f.slot_center_left, f.slot_width_left};
+  d.right = {f.slot_center_right, f.slot_width_right};
+  return d;
+}
+
+std::span<const PalletDetection> PalletDetector::detect_all(const hokuyo::Scan& scan) {
+  const PointSet pts = converter_.convert(scan);
+  return detect_all_points(pts, scan.angle_increment_rad);
+}
+
+std::span<const PalletDetection> PalletDetector::detect_all_points(const PointSet& points,
+                                                                   double angle_increment_rad) {
+  found_count_ = 0;
+  double arc = config_.search_stride_m;  // the first point is a candidate
+  const double max_r2 = config_.search_max_range_m * config_.search_max_range_m;
+  for (std::size_t i = 0; i < points.size; ++i) {
+    if (i > 0) arc += (points.points[i] - points.points[i - 1]).norm();
+    if (arc < config_.search_stride_m) continue;
+    const Vec2 p = points.points[i];
+    if (p.squaredNorm() > max_r2) continue;
+    arc = 0.0;
+    const Voi voi{p.x(), p.y(), config_.search_radius_m};
+    const PalletDetection det = detect_points(points, voi, angle_increment_rad);
+    if (!det.detected) continue;
+    bool merged = false;
+    for (std::size_t j = 0; j < found_count_; ++j) {
+      PalletDetection& other = found_[j];
+      if (std::hypot(other.x_m - det.x_m, other.y_m - det.y_m) < config_.merge_distance_m) {
+        if (det.classification.score < other.classification.score) other = det;
+        merged = true;
+        break;
+      }
+    }
+    if (!merged && found_count_ < found_.size()) found_[found_count_++] = det;
+  }
+  return {found_.data(), found_count_};
+}
+
+}  // namespace forklift::perception

@@ -1,0 +1,109 @@
+#pragma once
+// Single-scan pallet detection (seed 000, section V) and, beyond the paper, detection without a
+// volume of interest. Two face estimators share the classifier and the output: EDGEFIND (seed 000)
+// and the Hough line + segment scan of seed 001. Every buffer is allocated in the constructor for
+// kMaxSteps points; detect() and detect_all() do not allocate.
+#include <array>
+#include <cstddef>
+#include <span>
+#include <vector>
+
+#include "hokuyo/scan.hpp"
+#include "perception/classifier.hpp"
+#include "perception/closest_edge.hpp"
+#include "perception/hough_estimator.hpp"
+#include "perception/scan_points.hpp"
+
+namespace forklift::perception {
+
+enum class FaceEstimator { kEdgeFind, kHough };
+
+struct PalletDetectorConfig {
+  FaceEstimator estimator = FaceEstimator::kEdgeFind;
+  // EDGEFIND: nu and the number of normals; the normals span +-sweep_half_span_rad around the
+  // bearing of the volume of interest (faces yawed up to about 25 deg, plus margin).
+  double edge_nu = 3.0;
+  int edge_normals = 24;
+  double sweep_half_span_rad = 0.80;
+  Selection selection = Selection::kNthElement;
+  double box_depth_m = 0.20;          // epsilon: the box around the edge (10-40 cm work)
+  double box_margin_m = 0.08;         // box extends this far past each end of the edge
+  double slot_probe_offset_m = 0.25;  // the slot origins, left and right of the face centre
+  double slot_nu = 1.0;               // DISTFIND's nu for the four slot point sets
+  std::size_t min_points = 5;         // fewer points than this in the VOI or the box: no candidate
+  // Beyond the paper: refit the face line by total least squares over the box points (with one
+  // round of residual trimming) and take the width from the extreme face returns, corrected by
+  // half a point spacing at each end; slot edges are corrected for DISTFIND's (nu/2)-spacing pull.
+  bool refine_face = true;
+  // Orientation search around EDGEFIND's normal: +-12 x 1 deg, then +-4 x 0.25 deg.
+  int refine_coarse_steps = 12;
+  double refine_coarse_step_rad = 0.0174533;
+  int refine_fine_steps = 4;
+  double refine_fine_step_rad = 0.0043633;
+  double range_sigma_m = 0.010;    // the scanner's range noise (UTM-30LX: 10 mm below 10 m)
+  bool single_point_slots = true;  // a slot set with one return uses it (nu = 1)
+  ClassifierConfig classifier;
+  HoughConfig hough;
+  // Detection without a volume of interest: candidate discs of search_radius_m centred on scan
+  // points every search_stride_m of scan arc length; detections closer than merge_distance_m
+  // are the same pallet (the most typical one is kept).
+  double search_radius_m = 0.90;
+  double search_stride_m = 0.20;
+  double search_max_range_m = 10.0;
+  double merge_distance_m = 0.40;
+};
+
+struct SlotEstimate {
+  double center_m = 0.0;  // signed offset along the face from the face centre, positive = left
+  double width_m = 0.0;
+};
+
+struct PalletDetection {
+  bool detected = false;
+  const char* reason = "";  // why not, when !detected (static string)
+  double x_m = 0.0;         // front-face centre, sensor frame
+  double y_m = 0.0;
+  double yaw_rad = 0.0;  // direction into the pallet
+  double width_m = 0.0;
+  SlotEstimate left, right;
+  PalletFeatures features;
+  Classification classification;
+  std::size_t voi_points = 0;
+  std::size_t face_points = 0;
+};
+
+class PalletDetector {
+ public:
+  static constexpr std::size_t kMaxDetections = 8;
+  explicit PalletDetector(PalletDetectorConfig config = {});
+
+  // Section V: the pallet face in the volume of interest, if any.
+  PalletDetection detect(const hokuyo::Scan& scan, const Voi& voi);
+  // The same on points already in the sensor frame (scan order), with the scan's angular step.
+  PalletDetection detect_points(const PointSet& points, const Voi& voi, double angle_increment_rad);
+  // Every pallet face anywhere in the scan (no operator gesture); valid until the next call.
+  std::span<const PalletDetection> detect_all(const hokuyo::Scan& scan);
+  std::span<const PalletDetection> detect_all_points(const PointSet& points,
+                                                     double angle_increment_rad);
+
+  [[nodiscard]] const PalletDetectorConfig& config() const { return config_; }
+
+ private:
+  PalletDetection detect_edgefind(const PointSet& voi_points, const Voi& voi, double increment);
+  PalletDetection detect_hough(const PointSet& voi_points, const Voi& voi, double increment);
+  bool measure_slots(const Vec2& centre, const Vec2& along, double spacing, PalletFeatures& f,
+                     const char*& reason);
+
+  PalletDetectorConfig config_;
+  EdgeWorkspace ws_;
+  ScanConverter converter_;
+  HoughEstimator hough_;
+  std::vector<Vec2> voi_pts_, box_pts_, fit_pts_, set_pts_;
+  std::vector<std::uint16_t> voi_steps_;
+  std::vector<double> residual_;
+  std::size_t box_count_ = 0;
+  std::array<PalletDetection, kMaxDetections> found_{};
+  std::size_t found_count_ = 0;
+};
+
+}  // namespace forklift::perception

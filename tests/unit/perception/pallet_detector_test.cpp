@@ -1,0 +1,197 @@
+#include "perception/pallet_detector.hpp"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "core/alloc_counter.hpp"
+#include "scene_synth.hpp"
+
+namespace forklift::perception {
+namespace {
+
+using testing::kDeg;
+
+double wrap(double a) {
+  return std::atan2(std::sin(a), std::cos(a));
+}
+
+struct Case {
+  testing::PalletModel model;
+  const char* type;
+  double slot_center;
+  double slot_width;
+};
+
+std::vector<Case> cases() {
+  return {{testing::epal_long(), "epal-long", 0.26375, 0.3825},
+          {testing::epal_short(), "epal-short", 0.18625, 0.2275},
+          {testing::gma(), "gma", 0.24525, 0.4555},
+          {testing::block_1100(), "block", 0.245, 0.37}};
+}
+
+TEST(PalletDetector, FindsEveryTypeHeadOnWithoutNoise) {
+  PalletDetector detector;
+  std::mt19937_64 rng(1);
+  for (const Case& c : cases()) {
+    testing::Scene scene;
+    scene.add_pallet(c.model, {3.0, 0.1}, 0.0);
+    const auto scan = testing::render(scene, {0.0, 0.0, false}, rng);
+    const auto d = detector.detect(*scan, {3.0, 0.1, 1.0});
+    ASSERT_TRUE(d.detected) << c.type << ": " << d.reason << " "
+                            << describe(d.classification.rejection);
+    EXPECT_STREQ(d.classification.type, c.type);
+    EXPECT_NEAR(d.x_m, 3.0, 0.01) << c.type;
+    EXPECT_NEAR(d.y_m, 0.1, 0.01) << c.type;
+    EXPECT_NEAR(d.yaw_rad, 0.0, 0.5 * kDeg) << c.type;
+    EXPECT_NEAR(d.width_m, c.model.width, 0.02) << c.type;
+    EXPECT_NEAR(d.left.center_m, c.slot_center, 0.02) << c.type;
+    EXPECT_NEAR(d.right.center_m, -c.slot_center, 0.02) << c.type;
+    EXPECT_NEAR(d.left.width_m, c.slot_width, 0.03) << c.type;
+    EXPECT_NEAR(d.right.width_m, c.slot_width, 0.03) << c.type;
+  }
+}
+
+TEST(PalletDetector, YawedNoisyPalletsAreFoundWithSmallErrors) {
+  PalletDetector detector;
+  std::mt19937_64 rng(2);
+  std::uniform_real_distribution<double> range(1.0, 5.0), yaw(-25.0 * kDeg, 25.0 * kDeg),
+      bearing(-20.0 * kDeg, 20.0 * kDeg);
+  int found = 0, trials = 0;
+  for (const Case& c : cases()) {
+    for (int k = 0; k < 60; ++k, ++trials) {
+      const double r = range(rng), b = bearing(rng), y = b + yaw(rng);
+      const Vec2 face{r * std::cos(b), r * std::sin(b)};
+      testing::Scene scene;
+      scene.add_pallet(c.model, face, y);
+      const auto scan = testing::render(scene, {}, rng);
+      const auto d = detector.detect(*scan, {face.x(), face.y(), 1.0});
+      if (!d.detected) {
+        ADD_FAILURE() << c.type << " r=" << r << " yaw=" << (y - b) / kDeg << ": " << d.reason
+                      << " " << describe(d.classification.rejection);
+        continue;
+      }
+      ++found;
+      const Vec2 along{-std::sin(y), std::cos(y)};
+      // GMA stringers are 35 mm: one or two (often mixed) returns each at 4-5 m.
+      const bool gma = std::string(c.type) == "gma";
+      EXPECT_LT(std::abs(along.dot(Vec2{d.x_m, d.y_m} - face)), gma ? 0.05 : 0.03)
+          << c.type << " r=" << r;
+      EXPECT_LT(std::abs(wrap(d.yaw_rad - y)), (gma ? 6.0 : 2.5) * kDeg) << c.type << " r=" << r;
+      EXPECT_LT(std::abs(d.width_m - c.model.width), 0.05) << c.type << " r=" << r;
+    }
+  }
+  EXPECT_GE(found, trials - 2);
+}
+
+TEST(PalletDetector, RejectionsNameTheFeatureAndBound) {
+  PalletDetector detector;
+  std::mt19937_64 rng(3);
+  {
+    testing::Scene scene;  // a wall: one long edge, no slots
+    scene.add_wall({3.0, -3.0}, {3.0, 3.0});
+    const auto scan = testing::render(scene, {0.0, 0.0, false}, rng);
+    const auto d = detector.detect(*scan, {3.0, 0.0, 1.0});
+    EXPECT_FALSE(d.detected);
+    EXPECT_STREQ(d.reason, "width out of bounds");
+    EXPECT_STREQ(d.classification.rejection.feature, "width");
+    EXPECT_GT(d.features.face_width, 1.6);
+    EXPECT_EQ(describe(d.classification.rejection).rfind("width out of bounds: ", 0), 0u);
+  }
+  {
+    testing::Scene scene;  // a plain box 1.2 m wide: right width, no slots
+    scene.add_box({3.4, 0.0}, 0.0, 0.4, 0.6);
+    const auto scan = testing::render(scene, {0.0, 0.0, false}, rng);
+    const auto d = detector.detect(*scan, {3.0, 0.0, 1.0});
+    EXPECT_FALSE(d.detected);
+    EXPECT_STREQ(d.classification.rejection.feature, "left slot width");
+    EXPECT_EQ(d.classification.rejection.min, detector.config().classifier.slot_width.min);
+  }
+  {
+    testing::Scene scene;
+    const auto scan = testing::render(scene, {}, rng);
+    const auto d = detector.detect(*scan, {3.0, 0.0, 1.0});
+    EXPECT_FALSE(d.detected);
+    EXPECT_STREQ(d.reason, "too few points in the volume of interest");
+  }
+}
+
+TEST(PalletDetector, FindsPalletsWithoutAVolumeOfInterest) {
+  PalletDetector detector;
+  std::mt19937_64 rng(4);
+  testing::Scene scene;
+  scene.add_pallet(testing::epal_long(), {3.0, 1.2}, 10.0 * kDeg);
+  scene.add_pallet(testing::gma(), {4.0, -1.5}, -15.0 * kDeg);
+  scene.add_wall({7.0, -6.0}, {7.0, 6.0});
+  scene.add_box({2.0, -4.0}, 0.3, 0.5, 0.5);
+  const auto scan = testing::render(scene, {}, rng);
+  const auto all = detector.detect_all(*scan);
+  ASSERT_EQ(all.size(), 2u);
+  std::vector<std::string> types;
+  for (const auto& d : all) types.emplace_back(d.classification.type);
+  std::sort(types.begin(), types.end());
+  EXPECT_EQ(types, (std::vector<std::string>{"epal-long", "gma"}));
+  for (const auto& d : all) {
+    const bool epal = std::string(d.classification.type) == "epal-long";
+    EXPECT_NEAR(d.x_m, epal ? 3.0 : 4.0, 0.05);
+    EXPECT_NEAR(d.y_m, epal ? 1.2 : -1.5, 0.05);
+  }
+}
+
+TEST(PalletDetector, HoughEstimatorFindsTheSameFace) {
+  PalletDetectorConfig config;
+  config.estimator = FaceEstimator::kHough;
+  PalletDetector detector(config);
+  std::mt19937_64 rng(5);
+  for (const Case& c : cases()) {
+    testing::Scene scene;
+    scene.add_pallet(c.model, {2.5, -0.2}, 8.0 * kDeg);
+    const auto scan = testing::render(scene, {0.005, 0.0, false}, rng);
+    const auto d = detector.detect(*scan, {2.5, -0.2, 1.0});
+    ASSERT_TRUE(d.detected) << c.type << ": " << d.reason;
+    EXPECT_STREQ(d.classification.type, c.type);
+    EXPECT_NEAR(d.x_m, 2.5, 0.03) << c.type;
+    EXPECT_NEAR(d.y_m, -0.2, 0.03) << c.type;
+    EXPECT_NEAR(d.yaw_rad, 8.0 * kDeg, 2.0 * kDeg) << c.type;
+  }
+  testing::Scene wall;
+  wall.add_wall({3.0, -3.0}, {3.0, 3.0});
+  const auto scan = testing::render(wall, {0.0, 0.0, false}, rng);
+  const auto d = detector.detect(*scan, {3.0, 0.0, 1.0});
+  EXPECT_FALSE(d.detected);
+  EXPECT_STREQ(d.reason, kTooFewSegments);
+}
+
+TEST(PalletDetector, DoesNotAllocatePerScan) {
+  PalletDetector edge;
+  PalletDetectorConfig hc;
+  hc.estimator = FaceEstimator::kHough;
+  PalletDetector hough(hc);
+  std::mt19937_64 rng(6);
+  testing::Scene scene;
+  scene.add_pallet(testing::epal_long(), {3.0, 0.0}, 5.0 * kDeg);
+  scene.add_wall({6.0, -6.0}, {6.0, 6.0});
+  const auto scan = testing::render(scene, {}, rng);
+  const Voi voi{3.0, 0.0, 1.0};
+  std::uint64_t before = 0, after = 0;
+  bool ok = true;
+  {
+    core::alloc_counter::ScopedCounting counting;
+    before = core::alloc_counter::thread_count();
+    for (int i = 0; i < 3; ++i) {
+      ok = ok && edge.detect(*scan, voi).detected;
+      ok = ok && hough.detect(*scan, voi).detected;
+      ok = ok && edge.detect_all(*scan).size() == 1;
+    }
+    after = core::alloc_counter::thread_count();
+  }
+  EXPECT_TRUE(ok);
+  EXPECT_EQ(after, before);
+}
+
+}  // namespace
+}  // namespace forklift::perception
