@@ -65,6 +65,11 @@ LidarModel::LidarModel(const RayCaster& caster, const NoiseSpec& noise, std::uin
   Eigen::Vector3d offset;
   for (int i = 0; i < 3; ++i) offset[i] = normal(rng) * noise.extrinsic_offset_sigma_m;
   extrinsic_error_ = mount_transform(Mount{offset.x(), offset.y(), offset.z(), roll, pitch, yaw});
+  beams_.reserve(geometry_.steps());
+  for (int step = geometry_.amin; step <= geometry_.amax; ++step) {
+    const double a = geometry_.angle_of_step(step);
+    beams_.emplace_back(std::cos(a), std::sin(a), 0.0);
+  }
 }
 
 void LidarModel::cast_all(const Eigen::Isometry3d& pose, hokuyo::Scan& out) const {
@@ -82,8 +87,7 @@ void LidarModel::cast_all(const Eigen::Isometry3d& pose, hokuyo::Scan& out) cons
   const Eigen::Matrix3d r = pose.linear();
   const Eigen::Vector3d origin = pose.translation();
   for (std::uint16_t i = 0; i < n; ++i) {
-    const double a = out.angle_min_rad + i * out.angle_increment_rad;
-    Ray ray{origin, r * Eigen::Vector3d(std::cos(a), std::sin(a), 0.0)};
+    const Ray ray{origin, r * beams_[i]};
     const Hit hit = caster_.cast(ray, noise_.max_range_m);
     out.extra_echoes_m[i] = {kNaN, kNaN};
     if (!hit.hit()) {
@@ -113,9 +117,12 @@ void LidarModel::render(const Eigen::Isometry3d& sensor_pose, std::uint64_t scan
                         hokuyo::Scan& out) const {
   cast_all(sensor_pose * extrinsic_error_, out);
   const std::uint16_t n = out.count;
-  std::mt19937_64 rng(mix_seed(noise_.seed, sensor_id_, scan_index));
-  std::uniform_real_distribution<double> uniform(0.0, 1.0);
-  std::normal_distribution<double> normal(0.0, 1.0);
+  // Counter-based randomness: every (scan, step, purpose) has its own numbers, so a beam's noise
+  // does not depend on which other beams hit something, and only beams that need noise pay.
+  const std::uint64_t base = mix_seed(noise_.seed, sensor_id_, scan_index);
+  const auto uniform = [base](std::uint64_t step, std::uint64_t purpose) {
+    return static_cast<double>(splitmix(base ^ (step * 8u + purpose)) >> 11) * 0x1.0p-53;
+  };
 
   if (noise_.mixed_pixels && n > 1) {
     // A beam straddling a depth edge averages the near and the far surface: one of the two beams
@@ -126,25 +133,25 @@ void LidarModel::render(const Eigen::Isometry3d& sensor_pose, std::uint64_t scan
       const float a = out.ranges_m[i];
       const float b = out.ranges_m[i + 1u];
       if (std::abs(a - b) < noise_.mixed_pixel_min_jump_m) continue;
-      if (uniform(rng) >= noise_.mixed_pixel_probability) continue;
-      const std::size_t which = uniform(rng) < 0.5 ? i : i + 1u;
-      const double w = uniform(rng);
-      mixed[which] = static_cast<float>(std::min(a, b) + w * std::abs(a - b));
+      if (uniform(i, 0) >= noise_.mixed_pixel_probability) continue;
+      const std::size_t which = uniform(i, 1) < 0.5 ? i : i + 1u;
+      mixed[which] = static_cast<float>(std::min(a, b) + uniform(i, 2) * std::abs(a - b));
     }
     out.ranges_m = mixed;
   }
   for (std::uint16_t i = 0; i < n; ++i) {
-    // Draw for every step, valid or not, so one beam's fate does not shift its neighbours' noise.
-    const double g = normal(rng);
-    const double u = uniform(rng);
     if (!out.valid(i)) continue;
-    if (u < noise_.dropout) {
+    if (noise_.dropout > 0.0 && uniform(i, 3) < noise_.dropout) {
       out.ranges_m[i] = kNaN;
       out.codes[i] = hokuyo::RangeCode::kNoObject;
       out.intensities[i] = 0.0f;
       continue;
     }
     const double sigma = out.ranges_m[i] < 10.0f ? noise_.range_sigma_m : noise_.range_sigma_far_m;
+    if (sigma <= 0.0) continue;
+    // Box-Muller from two of the step's numbers.
+    const double g = std::sqrt(-2.0 * std::log(1.0 - uniform(i, 4))) *
+                     std::cos(2.0 * std::numbers::pi * uniform(i, 5));
     const double r = std::max(static_cast<double>(out.range_min_m), out.ranges_m[i] + g * sigma);
     out.ranges_m[i] = static_cast<float>(r);
   }

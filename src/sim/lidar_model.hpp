@@ -6,6 +6,7 @@
 // pose. render() does not allocate.
 #include <Eigen/Geometry>
 #include <cstdint>
+#include <vector>
 
 #include "hokuyo/scan.hpp"
 #include "sim/ray_caster.hpp"
@@ -72,6 +73,7 @@ class LidarModel {
   std::uint32_t sensor_id_;
   LidarGeometry geometry_;
   Eigen::Isometry3d extrinsic_error_ = Eigen::Isometry3d::Identity();
+  std::vector<Eigen::Vector3d> beams_;  // per step, sensor frame
 };
 
 // Mixes a seed with two more numbers into one well-spread 64-bit seed (splitmix64 finaliser).

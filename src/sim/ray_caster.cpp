@@ -5,34 +5,34 @@
 
 namespace forklift::sim {
 
-double ray_box_entry(const Eigen::Vector3d& origin, const Eigen::Vector3d& direction,
-                     const Aabb& box, double t_max, int& axis) {
+double ray_box_entry_inv(const Eigen::Vector3d& origin, const Eigen::Vector3d& inv_direction,
+                         const Aabb& box, double t_max, int& axis) {
+  // Slabs with a precomputed 1/d (infinite for an axis-parallel ray). A NaN from 0 * inf (origin
+  // exactly on a slab plane of a parallel ray) fails every comparison and so is ignored.
   double t_near = 0.0;
   double t_far = t_max;
-  int entry_axis = -1;
   double entry_t = -std::numeric_limits<double>::infinity();
+  int entry_axis = 0;
   for (int a = 0; a < 3; ++a) {
-    const double o = origin[a];
-    const double d = direction[a];
-    if (std::abs(d) < 1e-12) {
-      // Parallel to this slab: inside it or never.
-      if (o < box.min[a] || o > box.max[a]) return -1.0;
-      continue;
-    }
-    const double inv = 1.0 / d;
-    double t0 = (box.min[a] - o) * inv;
-    double t1 = (box.max[a] - o) * inv;
+    double t0 = (box.min[a] - origin[a]) * inv_direction[a];
+    double t1 = (box.max[a] - origin[a]) * inv_direction[a];
     if (t0 > t1) std::swap(t0, t1);
     if (t0 > entry_t) {
       entry_t = t0;
       entry_axis = a;
     }
-    t_near = std::max(t_near, t0);
-    t_far = std::min(t_far, t1);
+    if (t0 > t_near) t_near = t0;
+    if (t1 < t_far) t_far = t1;
     if (t_near > t_far) return -1.0;
   }
-  axis = entry_axis < 0 ? 0 : entry_axis;
+  axis = entry_axis;
   return t_near;
+}
+
+double ray_box_entry(const Eigen::Vector3d& origin, const Eigen::Vector3d& direction,
+                     const Aabb& box, double t_max, int& axis) {
+  const Eigen::Vector3d inv(1.0 / direction.x(), 1.0 / direction.y(), 1.0 / direction.z());
+  return ray_box_entry_inv(origin, inv, box, t_max, axis);
 }
 
 RayCaster::RayCaster(const Scene& scene)
@@ -71,10 +71,11 @@ Hit RayCaster::cast(const Ray& ray, double max_range_m) const {
     const Eigen::Vector3d ld(o.cos_yaw * ray.direction.x() + o.sin_yaw * ray.direction.y(),
                              -o.sin_yaw * ray.direction.x() + o.cos_yaw * ray.direction.y(),
                              ray.direction.z());
+    const Eigen::Vector3d inv(1.0 / ld.x(), 1.0 / ld.y(), 1.0 / ld.z());
     int axis = 0;
-    if (ray_box_entry(lo, ld, o.bounds, t_best, axis) < 0.0) continue;
+    if (ray_box_entry_inv(lo, inv, o.bounds, t_best, axis) < 0.0) continue;
     for (std::uint32_t p = o.first_part; p < o.first_part + o.part_count; ++p) {
-      const double t = ray_box_entry(lo, ld, parts_[p].box, t_best, axis);
+      const double t = ray_box_entry_inv(lo, inv, parts_[p].box, t_best, axis);
       if (t < 0.0 || t > t_best) continue;
       t_best = t;
       best.distance_m = t;

@@ -35,6 +35,10 @@ struct Hit {
 double ray_box_entry(const Eigen::Vector3d& origin, const Eigen::Vector3d& direction,
                      const Aabb& box, double t_max, int& axis);
 
+// The same with 1 / direction precomputed (infinite components for axis-parallel rays).
+double ray_box_entry_inv(const Eigen::Vector3d& origin, const Eigen::Vector3d& inv_direction,
+                         const Aabb& box, double t_max, int& axis);
+
 class RayCaster {
  public:
   // Copies what it needs from the scene; the scene may go away afterwards.
