@@ -10,7 +10,8 @@ if(PERCEPTION_SOURCES)
   forklift_layer(forklift_perception
     SOURCES ${PERCEPTION_SOURCES}
     INCLUDE_DIRS ${CMAKE_CURRENT_SOURCE_DIR}
-    PUBLIC_LIBS forklift_hokuyo forklift_core Eigen3::Eigen)
+    PUBLIC_LIBS forklift_hokuyo forklift_core Eigen3::Eigen
+    PRIVATE_LIBS nlohmann_json::nlohmann_json)
 else()
   add_library(forklift_perception INTERFACE)
   target_include_directories(forklift_perception INTERFACE ${CMAKE_CURRENT_SOURCE_DIR})

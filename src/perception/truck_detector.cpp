@@ -1,0 +1,138 @@
+#include "perception/truck_detector.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace forklift::perception {
+
+TruckDetector::TruckDetector(TruckDetectorConfig config)
+    : config_(std::move(config)),
+      ws_(hokuyo::kMaxSteps),
+      above_(hokuyo::kMaxSteps),
+      band_(hokuyo::kMaxSteps),
+      face_x_(hokuyo::kMaxSteps) {}
+
+TruckSide TruckDetector::detect_side(const hokuyo::Scan& scan, const VerticalLidarMount& mount) {
+  TruckSide side;
+  // X1: returns above the ground estimate, as (forward of the sensor, height above ground).
+  std::size_t n = 0;
+  const double ground = config_.ground_z_m + config_.ground_margin_m;
+  const std::size_t count = std::min<std::size_t>(scan.count, hokuyo::kMaxSteps);
+  for (std::size_t i = 0; i < count; ++i) {
+    if (!scan.valid(i)) continue;
+    const double r = scan.ranges_m[i];
+    if (r < scan.range_min_m || (scan.range_max_m > 0.0 && r > scan.range_max_m)) continue;
+    const double elev = mount.pitch_rad + (mount.angle_up ? scan.angle_of(i) : -scan.angle_of(i));
+    const double fwd = r * std::cos(elev);
+    const double z = mount.z_m + r * std::sin(elev);
+    if (fwd < config_.min_forward_m || z <= ground) continue;
+    above_[n++] = Vec2{fwd, z - config_.ground_z_m};
+  }
+  side.above_ground = n;
+  const std::span<const Vec2> x1(above_.data(), n);
+  auto d = dist_find(config_.nu_distance, Vec2{1.0, 0.0}, x1, ws_);
+  if (!d) {
+    side.reason = "too few points above the ground";
+    return side;
+  }
+  // X2: the band [d, d + epsilon], searched downwards from search_height_m above the ground.
+  std::size_t k = 0;
+  for (const Vec2& p : x1) {
+    if (p.x() >= *d && p.x() <= *d + config_.band_m) {
+      band_[k++] = Vec2{p.x() - *d, config_.search_height_m - p.y()};
+    }
+  }
+  side.band_points = k;
+  auto top =
+      dual_solve(config_.nu_height, Vec2{0.0, 1.0}, std::span<const Vec2>(band_.data(), k), ws_);
+  if (!top || k < config_.min_points) {
+    side.reason = "too few points on the bed edge";
+    return side;
+  }
+  double h = config_.search_height_m - top->rho;
+  // Whether the highest returns are on the vertical face (just beyond d) or on the deck.
+  const bool top_on_face = top->centroid.x() < 0.03;
+  double dist = *d;
+  if (config_.refine) {
+    // The vertical face: returns just below the top, around d. Their median is the face distance,
+    // free of the soft minimum's pull towards the sensor.
+    std::size_t m = 0;
+    for (const Vec2& p : x1) {
+      if (p.y() < h - 0.02 && p.y() > h - 0.5 && std::abs(p.x() - *d) <= 0.5 * config_.band_m) {
+        face_x_[m++] = p.x();
+      }
+    }
+    if (m >= config_.min_points) {
+      const auto mid = face_x_.begin() + static_cast<std::ptrdiff_t>(m / 2);
+      std::nth_element(face_x_.begin(), mid, face_x_.begin() + static_cast<std::ptrdiff_t>(m));
+      dist = *mid;
+    }
+    // When the highest returns are on the face (sensor below the deck, or the deck's first
+    // return beyond the band), the highest one is on average half a vertical spacing under the
+    // edge, and DISTFIND averages nu of them.
+    const double sensor_h = mount.z_m - config_.ground_z_m;
+    if (top_on_face) {
+      const double spacing = std::hypot(dist, h - sensor_h) * std::abs(scan.angle_increment_rad) *
+                             std::hypot(dist, h - sensor_h) / std::max(0.2, dist);
+      h += 0.5 * config_.nu_height * spacing;
+    }
+  }
+  side.ok = true;
+  side.distance_m = dist;
+  side.height_m = h;
+  side.point = Vec2{mount.x_m + dist, mount.y_m};
+  return side;
+}
+
+TruckDetection TruckDetector::detect(const hokuyo::Scan& left, const hokuyo::Scan& right) {
+  TruckDetection t;
+  t.left = detect_side(left, config_.left);
+  t.right = detect_side(right, config_.right);
+  if (!t.left.ok) {
+    t.reason = "left scan: no bed edge";
+    return t;
+  }
+  if (!t.right.ok) {
+    t.reason = "right scan: no bed edge";
+    return t;
+  }
+  if (std::abs(t.left.height_m - t.right.height_m) > config_.max_height_difference_m) {
+    t.reason = "left and right bed heights differ";
+    return t;
+  }
+  t.height_m = 0.5 * (t.left.height_m + t.right.height_m);
+  const Vec2 edge = t.left.point - t.right.point;  // along the bed edge, to the left
+  if (edge.norm() <= 0.0) {
+    t.reason = "left and right sensors coincide";
+    return t;
+  }
+  const Vec2 normal = Vec2{edge.y(), -edge.x()}.normalized();
+  t.yaw_rad = std::atan2(normal.y(), normal.x());
+  Vec2 pos = 0.5 * (t.left.point + t.right.point);
+  if (config_.prior.gesture) {
+    // Where the ray from the vehicle origin towards the gesture meets the edge line.
+    const Vec2 g = config_.prior.gesture->normalized();
+    const double den = normal.dot(g);
+    if (std::abs(den) > 1e-6) pos = g * (normal.dot(t.right.point) / den);
+  }
+  t.x_m = pos.x();
+  t.y_m = pos.y();
+  const TruckPrior& p = config_.prior;
+  if (t.height_m < p.height_min_m || t.height_m > p.height_max_m) {
+    t.reason = "bed height outside the prior";
+    return t;
+  }
+  if (t.x_m < p.distance_min_m || t.x_m > p.distance_max_m) {
+    t.reason = "bed distance outside the prior";
+    return t;
+  }
+  if (std::abs(std::remainder(t.yaw_rad - p.yaw_rad, 2.0 * 3.14159265358979323846)) >
+      p.yaw_tolerance_rad) {
+    t.reason = "bed heading outside the prior";
+    return t;
+  }
+  t.detected = true;
+  return t;
+}
+
+}  // namespace forklift::perception

@@ -1,0 +1,87 @@
+#pragma once
+// Truck-bed detection from the left and right vertical scans (seed 000, section VI): the points
+// above the ground estimate, DISTFIND for the bed's distance, the band [d, d + epsilon] searched
+// from 5 m above the ground for the bed height, then left/right consistency and a coarse prior.
+// Buffers are allocated in the constructor; detect() does not allocate.
+#include <optional>
+#include <vector>
+
+#include "hokuyo/scan.hpp"
+#include "perception/closest_edge.hpp"
+
+namespace forklift::perception {
+
+// Where a vertically scanning lidar sits on the carriage (vehicle frame) and how its angles run.
+struct VerticalLidarMount {
+  double x_m = 0.0;        // forward of the vehicle origin
+  double y_m = 0.0;        // left
+  double z_m = 1.0;        // above the ground (moves with the carriage)
+  double pitch_rad = 0.0;  // elevation of the sensor's angle 0 (mast tilt), positive = up
+  bool angle_up = true;    // sensor angles increase upwards
+};
+
+struct TruckPrior {
+  double height_min_m = 0.90;
+  double height_max_m = 1.70;
+  double distance_min_m = 0.5;  // vehicle-frame x of the bed edge
+  double distance_max_m = 9.0;
+  double yaw_rad = 0.0;  // expected heading of the bed (from the gesture), vehicle frame
+  double yaw_tolerance_rad = 0.35;
+  // The gesture's centre (vehicle frame); when set, the bed position is where the ray towards it
+  // meets the bed edge, as in the paper; otherwise the midpoint of the two scan points.
+  std::optional<Vec2> gesture;
+};
+
+struct TruckDetectorConfig {
+  VerticalLidarMount left{0.0, 0.45, 1.0, 0.0, true};
+  VerticalLidarMount right{0.0, -0.45, 1.0, 0.0, true};
+  double ground_z_m = 0.0;        // current ground estimate
+  double ground_margin_m = 0.15;  // points this far above it count as "above the ground"
+  double min_forward_m = 0.2;     // ignore returns from the truck's own structure
+  double nu_distance = 3.0;
+  double nu_height = 2.0;
+  double band_m = 0.20;          // epsilon
+  double search_height_m = 5.0;  // the band is searched downwards from this height
+  std::size_t min_points = 3;
+  double max_height_difference_m = 0.06;  // left vs right
+  // Beyond the paper: the bed distance refined as the median of the face returns, and the
+  // height corrected for DISTFIND's (nu/2)-spacing pull when the sensor sits below the bed top.
+  bool refine = true;
+  TruckPrior prior;
+};
+
+struct TruckSide {
+  bool ok = false;
+  const char* reason = "";
+  double distance_m = 0.0;  // f1/f3: forward distance of the bed edge from this sensor
+  double height_m = 0.0;    // f2/f4: bed height above the ground
+  Vec2 point{0.0, 0.0};     // z_left / z_right: the edge point in the vehicle frame (x, y)
+  std::size_t above_ground = 0;
+  std::size_t band_points = 0;
+};
+
+struct TruckDetection {
+  bool detected = false;
+  const char* reason = "";
+  double height_m = 0.0;
+  double x_m = 0.0;  // bed edge position, vehicle frame
+  double y_m = 0.0;
+  double yaw_rad = 0.0;  // direction into the bed (perpendicular to its edge)
+  TruckSide left, right;
+};
+
+class TruckDetector {
+ public:
+  explicit TruckDetector(TruckDetectorConfig config = {});
+  TruckDetection detect(const hokuyo::Scan& left, const hokuyo::Scan& right);
+  TruckSide detect_side(const hokuyo::Scan& scan, const VerticalLidarMount& mount);
+  [[nodiscard]] const TruckDetectorConfig& config() const { return config_; }
+
+ private:
+  TruckDetectorConfig config_;
+  EdgeWorkspace ws_;
+  std::vector<Vec2> above_, band_;
+  std::vector<double> face_x_;
+};
+
+}  // namespace forklift::perception
