@@ -80,6 +80,7 @@ TEST(TruckDetector, NoisyBedsWithinTheIssueTargets) {
     }
     ++detected;
     eh.push_back(std::abs(d.height_m - t.height));
+    ed.push_back(std::abs(d.x_m - t.x0));
     ey.push_back(std::abs(d.yaw_rad - t.yaw));
   }
   const auto p95 = [](std::vector<double> v) {
@@ -87,7 +88,8 @@ TEST(TruckDetector, NoisyBedsWithinTheIssueTargets) {
     return v[static_cast<std::size_t>(0.95 * static_cast<double>(v.size() - 1))];
   };
   EXPECT_EQ(detected, trials);
-  ASSERT_FALSE(eh.empty());
+  ASSERT_EQ(eh.size(), static_cast<std::size_t>(trials));
+  ASSERT_EQ(ed.size(), eh.size());
   EXPECT_LE(p95(eh), 0.015);
   EXPECT_LE(p95(ed), 0.020);
   EXPECT_LE(p95(ey), 1.5 * kDeg);
