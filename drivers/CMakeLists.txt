@@ -17,3 +17,17 @@ else()
   target_include_directories(forklift_hokuyo INTERFACE ${CMAKE_CURRENT_SOURCE_DIR})
   target_link_libraries(forklift_hokuyo INTERFACE forklift_hal forklift_options)
 endif()
+
+file(GLOB ESTOP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/estop/*.cpp)
+forklift_layer(forklift_estop
+  SOURCES ${ESTOP_SOURCES}
+  INCLUDE_DIRS ${CMAKE_CURRENT_SOURCE_DIR}
+  PUBLIC_LIBS forklift_hal)
+
+file(GLOB MAST_SENSOR_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/mast_sensor/*.cpp)
+if(MAST_SENSOR_SOURCES)
+  forklift_layer(forklift_mast_sensor
+    SOURCES ${MAST_SENSOR_SOURCES}
+    INCLUDE_DIRS ${CMAKE_CURRENT_SOURCE_DIR}
+    PUBLIC_LIBS forklift_hal forklift_core)
+endif()
