@@ -193,6 +193,7 @@ Config parse_config(const std::string& text, const std::string& path) {
   vehicle.read_positive("wheelbase_m", config.vehicle.wheelbase_m);
   vehicle.read("heel_offset_m", config.vehicle.heel_offset_m);
   vehicle.read_positive("feedback_timeout_s", config.vehicle.feedback_timeout_s);
+  vehicle.read_positive("state_timeout_s", config.vehicle.state_timeout_s);
   vehicle.read_positive("max_speed_mps", config.vehicle.max_speed_mps);
   vehicle.read_positive("max_steer_deg", config.vehicle.max_steer_deg);
   vehicle.read_positive("max_lift_mps", config.vehicle.max_lift_mps);

@@ -45,7 +45,8 @@ struct VehicleSection {
   std::string can;                   // device URL: "sim:truck" or "socketcan:can0" (required)
   double wheelbase_m = 1.6;          // drive axle to steered axle, for odometry
   double heel_offset_m = 0.45;       // drive axle centre to the tine heel (vehicle frame origin)
-  double feedback_timeout_s = 0.1;   // no wheel report for this long -> controlled stop
+  double feedback_timeout_s = 0.02;  // no wheel report (100 Hz) for this long -> controlled stop
+  double state_timeout_s = 0.1;      // no system-state report (20 Hz) for this long -> stop
   double max_speed_mps = 1.5;        // bench and mission speed limit
   double max_steer_deg = 70.0;
   double max_lift_mps = 0.3;

@@ -1,8 +1,8 @@
 #pragma once
 // What forkliftd does every cycle on the loop thread, as one step function with explicit time:
-// read the vehicle link, take queued operator commands, update odometry, decide the setpoint and
-// the enable bit, guard it (feedback freshness, shutdown), send the command frames, publish the
-// status. No allocation, no locks, no formatting: logs go out as plain events.
+// read the vehicle link, take queued operator commands, update odometry, let the safety
+// supervisor turn the request into the command frames, send them, publish the status. No
+// allocation, no locks, no formatting: logs go out as plain events.
 #include <atomic>
 #include <cstdint>
 
@@ -11,42 +11,35 @@
 #include "core/spsc_ring.hpp"
 #include "core/triple_buffer.hpp"
 #include "estimation/odometry.hpp"
+#include "safety/supervisor.hpp"
 #include "vehicle/vehicle_link.hpp"
 
 namespace forklift::app {
 
 struct ControlLoopParams {
   control::BenchLimits limits{};
+  safety::Limits safety_limits{};
+  safety::Timeouts safety_timeouts{};
   double wheelbase_m = 1.6;
   double heel_offset_m = 0.45;      // drive axle centre to tine heel, along +x
-  double feedback_timeout_s = 0.1;  // no wheel or system-state report this long -> stop
-  double startup_grace_s = 1.0;     // time allowed for the first feedback after start
   double shutdown_timeout_s = 5.0;  // longest wait for standstill when shutting down
-  double standstill_mps = 0.01;
 };
 
 enum class LoopPhase : std::uint8_t { kRunning, kStopping, kStopped };
 const char* to_string(LoopPhase phase);
-
-// Why the loop is holding the truck still (kNone = it follows the operator's commands).
-enum class HoldReason : std::uint8_t {
-  kNone,
-  kNoFeedbackYet,
-  kFeedbackLost,   // a report went stale: controlled stop, re-engage needs a new command
-  kTruckNotReady,  // the truck is not READY/ACTIVE (manual, fault, e-stop, override)
-  kTruckDropped,   // the truck left ACTIVE on its own (timeout, fault): needs a new command
-  kOperatorStop,
-  kShutdown,
-};
-const char* to_string(HoldReason reason);
 
 // The loop's latest state, published every cycle for the status command. Plain data.
 struct LoopStatus {
   double stamp_s = 0.0;
   std::uint64_t cycle = 0;
   LoopPhase phase = LoopPhase::kRunning;
-  HoldReason hold = HoldReason::kNoFeedbackYet;
-  bool engage_wanted = false;
+  safety::State safety_state = safety::State::kLatched;
+  safety::Reason safety_reason = safety::Reason::kStartup;
+  bool relay_enable = false;
+  bool beacon = false;
+  bool mast_inhibited = false;
+  std::uint64_t clamped = 0;
+  std::uint64_t late_cycles = 0;
   bool enable_sent = false;
   vehicle::VehicleFeedback feedback{};
   vehicle::LinkHealth health{};
@@ -63,8 +56,8 @@ class ControlLoop {
  public:
   ControlLoop(vehicle::VehicleLink& link, const ControlLoopParams& params, core::EventLog& log);
 
-  // Loop thread.
-  void step(double now_s, std::uint64_t cycle);
+  // Loop thread. `late`: this cycle missed its deadline (the executor skipped ahead).
+  void step(double now_s, std::uint64_t cycle, bool late = false);
 
   // Command-server thread (the only producer). False when the queue is full.
   bool push_command(const control::OperatorCommand& command);
@@ -75,34 +68,30 @@ class ControlLoop {
   const LoopStatus& read_status() { return status_.read(); }
 
  private:
-  void take_commands(double now_s);
-  void watch_truck(double now_s);
-  vehicle::CommandSet build_commands(double now_s, const control::Setpoint& setpoint);
-  void hold(HoldReason reason, double now_s);
+  void take_commands(double now_s, bool& reset);
+  void log_transitions(double now_s, const safety::Output& out);
 
   vehicle::VehicleLink& link_;
   ControlLoopParams params_;
   core::EventLog& log_;
   control::BenchCommander bench_;
   estimation::Odometry odometry_;
+  safety::Supervisor supervisor_;
   core::SpscRing<control::OperatorCommand, 64> commands_;
   core::TripleBuffer<LoopStatus> status_;
   std::atomic<bool> shutdown_requested_{false};
   std::atomic<bool> stopped_{false};
 
-  double start_s_ = -1.0;
   double last_wheel_rx_s_ = 0.0;
-  double standstill_since_s_ = -1.0;
   double shutdown_started_s_ = 0.0;
-  double edge_s_ = 0.0;
   int disable_cycles_left_ = 0;
   LoopPhase phase_ = LoopPhase::kRunning;
-  HoldReason hold_ = HoldReason::kNoFeedbackYet;
-  bool engage_wanted_ = true;  // the daemon engages at start; after a drop only a command does
-  bool enable_sent_ = false;
+  safety::State last_state_ = safety::State::kLatched;
   vehicle::Mode last_mode_ = vehicle::Mode::kManual;
   std::uint64_t operator_commands_ = 0;
+  std::uint64_t late_cycles_ = 0;
   std::uint64_t last_rejected_ = 0;
+  double last_reject_log_s_ = 0.0;
 };
 
 }  // namespace forklift::app

@@ -3,6 +3,7 @@
 #include <signal.h>
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <ctime>
@@ -33,7 +34,16 @@ ControlLoopParams loop_params(const Config& c) {
   p.limits.max_duration_s = c.bench.max_duration_s;
   p.wheelbase_m = c.vehicle.wheelbase_m;
   p.heel_offset_m = c.vehicle.heel_offset_m;
-  p.feedback_timeout_s = c.vehicle.feedback_timeout_s;
+  p.safety_timeouts.feedback_s = c.vehicle.feedback_timeout_s;
+  p.safety_timeouts.system_state_s = c.vehicle.state_timeout_s;
+  p.safety_limits.max_speed_mps[0] = c.vehicle.max_speed_mps;
+  p.safety_limits.max_speed_mps[1] = std::min(c.vehicle.max_speed_mps, 0.5);
+  p.safety_limits.max_speed_mps[2] = std::min(c.vehicle.max_speed_mps, 0.2);
+  p.safety_limits.max_steer_rad = c.vehicle.max_steer_deg * kDegToRad;
+  p.safety_limits.max_lift_mps = c.vehicle.max_lift_mps;
+  p.safety_limits.max_tilt_rad = c.vehicle.max_tilt_deg * kDegToRad;
+  p.safety_limits.min_tilt_rad = -c.vehicle.max_tilt_deg * kDegToRad;
+  p.safety_limits.stop_decel_mps2 = c.vehicle.stop_decel_mps2;
   p.shutdown_timeout_s = c.vehicle.shutdown_timeout_s;
   return p;
 }
@@ -56,7 +66,7 @@ control::OperatorCommand operator_command(const nlohmann::json& r, const BenchSe
   control::OperatorCommand c;
   const std::string cmd = r["cmd"].get<std::string>();
   const double duration = number("for_s").value_or(bench.default_duration_s);
-  if (duration <= 0.0 || duration > bench.max_duration_s) {
+  if ((cmd == "jog" || cmd == "mast") && (duration <= 0.0 || duration > bench.max_duration_s)) {
     throw std::invalid_argument("'for_s' must be in (0, " + std::to_string(bench.max_duration_s) +
                                 "] s");
   }
@@ -79,6 +89,8 @@ control::OperatorCommand operator_command(const nlohmann::json& r, const BenchSe
       c.tilt_rad = *tilt * kDegToRad;
     }
     if (!c.has_lift && !c.has_tilt) throw std::invalid_argument("mast needs lift_mps or tilt_deg");
+  } else if (cmd == "reset") {
+    c.kind = control::OperatorCommand::Kind::kReset;
   } else {
     c.kind = control::OperatorCommand::Kind::kStop;
   }
@@ -134,8 +146,11 @@ int Daemon::run(std::optional<double> run_for_s, const std::string& stats_json_p
   core::LoopExecutor executor(loop_config);
 
   if (devices.sim) devices.sim->start();
-  const core::RtReport rt = executor.start(
-      [&control](const core::Tick& tick) { control.step(tick.wake_s, tick.cycle); });
+  const double period_s = 1.0 / config_.loop.rate_hz;
+  const core::RtReport rt = executor.start([&control, period_s](const core::Tick& tick) {
+    // A cycle that woke a whole period late has overrun: the supervisor counts them.
+    control.step(tick.wake_s, tick.cycle, tick.wake_s - tick.deadline_s > period_s);
+  });
   spdlog::info("loop at {:.0f} Hz; SCHED_FIFO {} (priority {}), affinity {}, memory locked {}, "
                "PREEMPT_RT {}",
                config_.loop.rate_hz, rt.fifo_obtained ? "obtained" : "not used", rt.priority,
@@ -154,7 +169,16 @@ int Daemon::run(std::optional<double> run_for_s, const std::string& stats_json_p
                                    {"status", status_to_json(context, control.read_status(),
                                                              executor.stats())}};
                          }
-                         if (cmd == "jog" || cmd == "mast" || cmd == "stop") {
+                         if (cmd == "jog" || cmd == "mast" || cmd == "stop" || cmd == "reset") {
+                           const LoopStatus& now = control.read_status();
+                           if ((cmd == "jog" || cmd == "mast") &&
+                               now.safety_state == safety::State::kLatched &&
+                               now.safety_reason != safety::Reason::kStartup) {
+                             return {{"ok", false},
+                                     {"error", std::string("the safety supervisor is latched (") +
+                                                   safety::to_string(now.safety_reason) +
+                                                   "): clear the cause, then forkliftctl reset"}};
+                           }
                            if (!control.push_command(operator_command(request, config_.bench))) {
                              return {{"ok", false}, {"error", "command queue full, try again"}};
                            }

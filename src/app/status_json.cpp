@@ -63,9 +63,16 @@ nlohmann::json status_to_json(const StatusContext& ctx, const LoopStatus& st,
   out["daemon"] = {{"version", kVersion},
                    {"config", ctx.config.path},
                    {"phase", to_string(st.phase)},
-                   {"hold", to_string(st.hold)},
+                   {"hold", safety::to_string(st.safety_reason)},
                    {"uptime_s", now - ctx.started_s}};
   out["loop"] = loop;
+  out["safety"] = {{"state", safety::to_string(st.safety_state)},
+                   {"reason", safety::to_string(st.safety_reason)},
+                   {"relay_enable", st.relay_enable},
+                   {"beacon", st.beacon},
+                   {"mast_inhibited", st.mast_inhibited},
+                   {"clamped_ticks", st.clamped},
+                   {"late_cycles", st.late_cycles}};
   out["vehicle"] = {
       {"mode", vehicle::to_string(fb.system.mode)},
       {"reason", vehicle::to_string(fb.system.reason)},

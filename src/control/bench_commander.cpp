@@ -32,6 +32,7 @@ void BenchCommander::apply(const OperatorCommand& command, double now_s) {
       if (command.has_tilt) tilt_rad_ = clamp_abs(command.tilt_rad, limits_.max_tilt_rad);
       break;
     case OperatorCommand::Kind::kStop:
+    case OperatorCommand::Kind::kReset:  // a reset never starts motion by itself
       cancel();
       break;
   }

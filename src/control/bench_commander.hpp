@@ -7,7 +7,7 @@
 namespace forklift::control {
 
 struct OperatorCommand {
-  enum class Kind : std::uint8_t { kJog, kMast, kStop };
+  enum class Kind : std::uint8_t { kJog, kMast, kStop, kReset };  // kReset: for the supervisor
   Kind kind = Kind::kStop;
   double speed_mps = 0.0;  // jog: signed, positive forward
   double steer_rad = 0.0;  // jog: rear steering angle, positive turns left going forward

@@ -224,10 +224,14 @@ TEST_F(DaemonProcess, JogMovesTheSimulatedTruck) {
   const json lifted = wait_for(
       [](const json& s) { return s["vehicle"]["mast_height_m"].get<double>() > 0.15; }, 2.0);
   EXPECT_GT(lifted["vehicle"]["mast_height_m"].get<double>(), 0.15);
+  ASSERT_EQ(ctl("jog --speed 0.5 --steer 0 --for 5").exit_code, 0);
+  wait_for([](const json& s) { return s["vehicle"]["speed_mps"].get<double>() > 0.3; }, 2.0);
   EXPECT_EQ(ctl("stop").exit_code, 0);
-  EXPECT_EQ(wait_for([](const json& s) { return s["daemon"]["hold"] == "operator stop"; }, 1.0)
-                ["daemon"]["hold"],
-            "operator stop");
+  const json held = wait_for(
+      [](const json& s) { return s["vehicle"]["speed_mps"].get<double>() == 0.0; }, 2.0);
+  EXPECT_EQ(held["vehicle"]["speed_mps"].get<double>(), 0.0);
+  EXPECT_EQ(held["command"]["jog_remaining_s"].get<double>(), 0.0);
+  EXPECT_EQ(held["safety"]["state"], "normal");  // an operator stop is not a fault
 
   const ProcessResult refused = ctl("jog --speed 0.5 --steer 0 --for 99");
   EXPECT_EQ(refused.exit_code, 1);
@@ -263,9 +267,27 @@ TEST_F(DaemonProcess, CutCommandStreamStopsTheTruck) {
   ::testing::Test::RecordProperty("braking_distance_m", std::to_string(distance));
   EXPECT_GE(reaction, 0.1);
   EXPECT_LT(distance, 0.5 * 0.5 / (2 * 1.5) + 1e-3);  // braking part of docs/sim-truck.md
-  // The daemon saw the truck drop out through the feedback it still receives.
-  EXPECT_EQ(s["vehicle"]["reason"], "COMMAND_TIMEOUT");
-  EXPECT_EQ(s["daemon"]["hold"], "truck left active mode");
+  // The daemon saw the truck drop out through the feedback it still receives, and latched.
+  const json latched =
+      wait_for([](const json& st) { return st["safety"]["state"] == "latched"; }, 2.0);
+  EXPECT_EQ(latched["vehicle"]["reason"], "COMMAND_TIMEOUT");
+  EXPECT_EQ(latched["safety"]["state"], "latched");
+  EXPECT_EQ(latched["safety"]["reason"], "truck fault");
+  EXPECT_FALSE(latched["safety"]["relay_enable"].get<bool>());
+  // Motion is refused until the operator resets; after the reset the truck engages again.
+  const ProcessResult refused = ctl("jog --speed 0.3 --steer 0 --for 1");
+  EXPECT_EQ(refused.exit_code, 1);
+  EXPECT_NE(refused.err.find("the safety supervisor is latched (truck fault)"), std::string::npos)
+      << refused.err;
+  ASSERT_EQ(ctl("sim fault --clear").exit_code, 0);
+  ASSERT_EQ(ctl("reset").exit_code, 0);
+  const json again = wait_for(
+      [](const json& st) {
+        return st["safety"]["state"] == "normal" && st["vehicle"]["mode"] == "ACTIVE";
+      },
+      3.0);
+  EXPECT_EQ(again["vehicle"]["mode"], "ACTIVE");
+  EXPECT_EQ(ctl("jog --speed 0.3 --steer 0 --for 1").exit_code, 0);
 }
 
 // Type=notify: READY once the loop runs, WATCHDOG while it runs, STOPPING at the end; plain log

@@ -32,7 +32,14 @@ class LockStep : public ::testing::Test {
   static app::ControlLoopParams params() {
     app::ControlLoopParams p;
     p.limits.max_speed_mps = 2.0;
+    p.safety_limits.max_speed_mps = {2.0, 0.5, 0.2};
     return p;
+  }
+
+  void push(control::OperatorCommand::Kind kind) {
+    control::OperatorCommand c;
+    c.kind = kind;
+    ASSERT_TRUE(loop_.push_command(c));
   }
 
   // Advances the world by `seconds`: the truck steps every 5 ms (200 Hz), the loop every 10 ms.
@@ -82,21 +89,22 @@ TEST_F(LockStep, EngagesOnTheEnableEdge) {
   run(1.0);
   EXPECT_EQ(truck_.status().mode, vehicle::Mode::kActive);
   EXPECT_EQ(loop_.read_status().feedback.system.mode, vehicle::Mode::kActive);
-  EXPECT_EQ(loop_.read_status().hold, app::HoldReason::kNone);
+  EXPECT_EQ(loop_.read_status().safety_state, safety::State::kNormal);
+  EXPECT_TRUE(loop_.read_status().relay_enable);
   EXPECT_EQ(truck_.status().activations, 1U);
   EXPECT_DOUBLE_EQ(truck_.state().speed_mps, 0.0);  // engaged, braked, not moving
 }
 
 TEST_F(LockStep, JogMovesTheTruckAndOdometryFollows) {
   run(1.0);
-  jog(0.5, 10.0, 2.0);
-  run(1.5);
+  jog(0.5, 10.0, 2.5);
+  run(2.0);
   EXPECT_NEAR(truck_.state().speed_mps, 0.5, 0.02);
   EXPECT_NEAR(truck_.state().steering_angle_rad, 10.0 * kDeg, 0.2 * kDeg);
   const app::LoopStatus& moving = loop_.read_status();
   EXPECT_NEAR(moving.feedback.wheel.speed_mps, 0.5, 0.02);
   EXPECT_GT(moving.jog_remaining_s, 0.0);
-  run(3.0);  // the jog expires at 2 s; the truck brakes to a stop
+  run(3.0);  // the jog expires at 2.5 s; the truck brakes to a stop
   EXPECT_DOUBLE_EQ(truck_.state().speed_mps, 0.0);
   const app::LoopStatus& s = loop_.read_status();
   // Dead reckoning from wheel speed and steering agrees with the model's ground truth.
@@ -137,16 +145,25 @@ TEST_F(LockStep, CutCommandStreamBrakesWithinTimeoutAndStoppingDistance) {
   // The daemon sees the truck report the timeout on its (still working) feedback stream.
   const app::LoopStatus& s = loop_.read_status();
   EXPECT_EQ(s.feedback.system.reason, vehicle::Reason::kCommandTimeout);
-  EXPECT_EQ(s.hold, app::HoldReason::kTruckDropped);
+  EXPECT_EQ(s.safety_state, safety::State::kLatched);
+  EXPECT_EQ(s.safety_reason, safety::Reason::kTruckFault);
   EXPECT_FALSE(s.enable_sent);
 
-  // Restoring the bus does not restart the truck by itself; a new operator command re-engages.
+  // Restoring the bus does not restart the truck by itself, nor does a motion command; a reset
+  // does, with a fresh enable edge.
   bus_.clear_faults();
   run(1.0);
   EXPECT_EQ(truck_.status().mode, vehicle::Mode::kReady);
   jog(0.3, 0.0, 1.0);
   run(0.8);
+  EXPECT_EQ(truck_.status().mode, vehicle::Mode::kReady);
+  EXPECT_DOUBLE_EQ(truck_.state().speed_mps, 0.0);
+  push(control::OperatorCommand::Kind::kReset);
+  run(0.5);
   EXPECT_EQ(truck_.status().mode, vehicle::Mode::kActive);
+  EXPECT_EQ(loop_.read_status().safety_state, safety::State::kNormal);
+  jog(0.3, 0.0, 1.0);
+  run(0.8);
   EXPECT_GT(truck_.state().speed_mps, 0.1);
 }
 
@@ -159,10 +176,12 @@ TEST_F(LockStep, LostFeedbackMakesTheDaemonStopTheTruck) {
   double held_at = -1.0;
   for (int i = 0; i < 100 && held_at < 0.0; ++i) {
     run(0.01);
-    if (loop_.read_status().hold == app::HoldReason::kFeedbackLost) held_at = clock_.now();
+    if (loop_.read_status().safety_state == safety::State::kStopping) held_at = clock_.now();
   }
   ASSERT_GT(held_at, 0.0);
-  EXPECT_LE(held_at - cut_s, 0.1 + 0.02);  // feedback timeout + one report period + one cycle
+  EXPECT_EQ(loop_.read_status().safety_reason, safety::Reason::kFeedbackLost);
+  // Two wheel-report periods (the supervisor's timeout) plus the cycle that notices.
+  EXPECT_LE(held_at - cut_s, 0.02 + 0.01 + 1e-9);
   run(1.0);
   EXPECT_DOUBLE_EQ(truck_.state().speed_mps, 0.0);  // the daemon's brake command stopped it
   EXPECT_EQ(truck_.status().applied.brake > 0.0 || !truck_.status().applied.enabled, true);
@@ -196,18 +215,24 @@ TEST_F(LockStep, OperatorStopHoldsUntilTheNextCommand) {
   ASSERT_TRUE(loop_.push_command(stop));
   run(1.0);
   EXPECT_DOUBLE_EQ(truck_.state().speed_mps, 0.0);
-  EXPECT_EQ(loop_.read_status().hold, app::HoldReason::kOperatorStop);
+  EXPECT_EQ(loop_.read_status().safety_state, safety::State::kNormal);  // not a fault
   EXPECT_EQ(truck_.status().mode, vehicle::Mode::kActive);  // stopped, still engaged
 }
 
 TEST_F(LockStep, CorruptedFramesAreCountedNotActedOn) {
   run(1.0);
-  bus_.set_corrupt_probability(*bus_.index_of("truck"), 0.2);
+  // Sporadic corruption: single reports lost now and then, never two in a row here.
+  bus_.set_corrupt_probability(*bus_.index_of("truck"), 0.02);
   run(2.0);
   const app::LoopStatus& s = loop_.read_status();
-  EXPECT_GT(s.health.bad_crc, 10U);
+  EXPECT_GT(s.health.bad_crc, 5U);
   EXPECT_GT(s.health.accepted, 100U);
-  EXPECT_EQ(s.hold, app::HoldReason::kNone);  // enough good feedback still arrives
+  EXPECT_EQ(s.safety_state, safety::State::kNormal);  // enough good feedback still arrives
+  // Heavy corruption loses consecutive reports: that is lost feedback, and the truck stops.
+  bus_.set_corrupt_probability(*bus_.index_of("truck"), 0.5);
+  run(1.0);
+  EXPECT_NE(loop_.read_status().safety_state, safety::State::kNormal);
+  EXPECT_EQ(loop_.read_status().safety_reason, safety::Reason::kFeedbackLost);
 }
 
 TEST_F(LockStep, LoopStepDoesNotAllocate) {

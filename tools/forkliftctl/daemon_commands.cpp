@@ -81,6 +81,10 @@ void add_daemon_commands(CLI::App& app, CommandRegistry& registry, const Globals
 
   auto* stop = app.add_subcommand("stop", "stop every motion now (the truck brakes and holds)");
   registry.on(stop, [&globals] { return command(globals.socket, {{"cmd", "stop"}}); });
+
+  auto* reset = app.add_subcommand(
+      "reset", "clear a latched safety stop once its cause is gone (e-stop released, ...)");
+  registry.on(reset, [&globals] { return command(globals.socket, {{"cmd", "reset"}}); });
 }
 
 }  // namespace forkliftctl

@@ -31,6 +31,10 @@ std::string status_text(const nlohmann::json& s) {
                      "p99 {:.0f} max {:.0f} us\n",
                      num(wl, "p50"), num(wl, "p99"), num(wl, "max"), num(ex, "p50"), num(ex, "p99"),
                      num(ex, "max"));
+  const auto& sf = s.value("safety", nlohmann::json::object());
+  out += fmt::format("safety    {}  reason: {}  relay {}  beacon {}  mast inhibited {}\n",
+                     str(sf, "state"), str(sf, "reason"), sf.value("relay_enable", false),
+                     sf.value("beacon", false), sf.value("mast_inhibited", false));
   out += fmt::format("truck     mode {}  reason {}  enabled {}  e-stop {}  override {}\n",
                      str(v, "mode"), str(v, "reason"), v.value("enabled", false),
                      v.value("estop", false), v.value("override_active", false));

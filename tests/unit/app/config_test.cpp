@@ -27,7 +27,8 @@ TEST(Config, MinimalFileGetsDefaults) {
   EXPECT_FALSE(c.loop.lock_memory);
   EXPECT_EQ(c.command_server.socket, "auto");
   EXPECT_EQ(c.command_server.mode, 0660U);
-  EXPECT_DOUBLE_EQ(c.vehicle.feedback_timeout_s, 0.1);
+  EXPECT_DOUBLE_EQ(c.vehicle.feedback_timeout_s, 0.02);  // two wheel-report periods
+  EXPECT_DOUBLE_EQ(c.vehicle.state_timeout_s, 0.1);
 }
 
 TEST(Config, ReadsEveryField) {
