@@ -22,6 +22,8 @@ sed -e 's|^can = .*|can = "socketcan:vcan0"|' -e "s|^socket = .*|socket = \"$soc
     -e 's|^state_timeout_s = .*|state_timeout_s = 0.5|' \
     "$src/config/bench.toml" > "$work/vcan.toml"
 
+# Whatever happens, leave no truck, daemon or candump behind (a second run may follow).
+trap 'kill -9 $(jobs -p) 2>/dev/null || true' EXIT
 fail() { echo "daemon_on_vcan: FAIL: $*"; echo "--- truck"; cat "$work/truck.out" || true;
          echo "--- daemon"; tail -20 "$work/daemon.log" || true; exit 1; }
 
