@@ -9,6 +9,7 @@
 #include <fstream>
 #include <thread>
 
+#include "device_thread.hpp"
 #include "hal/fake/fake_usb_enumerator.hpp"
 #include "hal/linux/pty_pair.hpp"
 #include "hal/linux/tcp_stream.hpp"
@@ -141,47 +142,6 @@ TEST(UsbTty, FindsTheTtyOfASerialNumberAndRefindsItAfterReplug) {
   EXPECT_EQ(find_usb_tty(usb, "H1234567", sys.sys(), sys.dev()).error().code, ErrorCode::kIo);
 }
 
-// The scripted device on its own thread, in real time, behind a TCP listener or a pty master.
-class DeviceThread {
- public:
-  DeviceThread() : device_(clock_) {}
-  ~DeviceThread() { stop(); }
-  void serve_tcp(hal::TcpListener listener) {
-    listener_ = std::make_unique<hal::TcpListener>(std::move(listener));
-    start();
-  }
-  void serve(std::unique_ptr<hal::ByteStream> stream) {
-    device_.attach(std::move(stream));
-    start();
-  }
-  void stop() {
-    running_ = false;
-    if (thread_.joinable()) thread_.join();
-  }
-  testing::ScriptedDevice& device() { return device_; }
-
- private:
-  void start() {
-    running_ = true;
-    thread_ = std::thread([this] {
-      while (running_) {
-        if (!device_.attached() && listener_) {
-          auto accepted = listener_->accept(0.01);
-          if (accepted) device_.attach(std::move(accepted).value());
-        }
-        device_.step();
-        std::this_thread::sleep_for(std::chrono::microseconds(200));
-      }
-      device_.detach();
-    });
-  }
-  hal::MonotonicClock clock_;
-  testing::ScriptedDevice device_;
-  std::unique_ptr<hal::TcpListener> listener_;
-  std::atomic<bool> running_{false};
-  std::thread thread_;
-};
-
 // Runs a session on its I/O thread until `n` scans arrived (or a generous bound passed).
 std::vector<std::uint16_t> collect(const StreamFactory& factory, std::size_t n,
                                    SessionConfig config = {}) {
@@ -209,7 +169,7 @@ TEST(Transport, SessionOverTcpLoopback) {
   auto listener = hal::TcpListener::listen("127.0.0.1", 0);
   ASSERT_TRUE(listener.ok());
   const std::uint16_t port = listener->port();
-  DeviceThread device;
+  testing::DeviceThread device;
   device.serve_tcp(std::move(listener).value());
   auto url = parse_sensor_url("tcp://127.0.0.1:" + std::to_string(port));
   ASSERT_TRUE(url.ok());
@@ -221,7 +181,7 @@ TEST(Transport, SessionOverTcpLoopback) {
 TEST(Transport, SessionOverPtyAsSerial) {
   auto pty = hal::PtyPair::open();
   ASSERT_TRUE(pty.ok());
-  DeviceThread device;
+  testing::DeviceThread device;
   device.serve(pty->take_master());
   auto url = parse_sensor_url("serial://" + pty->slave_path());
   ASSERT_TRUE(url.ok());
@@ -237,7 +197,7 @@ TEST(Transport, UsbUrlResolvesThroughSysfsToTheTty) {
   hal::FakeUsbEnumerator usb;
   usb.plug(hokuyo("H0000042", "3-1"));
   sys.add_tty("3-1", "ttyACM5", pty->slave_path());
-  DeviceThread device;
+  testing::DeviceThread device;
   device.serve(pty->take_master());
   auto url = parse_sensor_url("usb://H0000042");
   ASSERT_TRUE(url.ok());
@@ -257,7 +217,7 @@ TEST(Transport, UsbSensorIsFoundAgainAfterReplugIntoAnotherPort) {
   ASSERT_TRUE(first.ok());
   usb.plug(hokuyo("H0000042", "3-1"));
   sys.add_tty("3-1", "ttyACM0", first->slave_path());
-  auto device = std::make_unique<DeviceThread>();
+  auto device = std::make_unique<testing::DeviceThread>();
   device->serve(first->take_master());
 
   auto url = parse_sensor_url("usb://H0000042");
@@ -296,7 +256,7 @@ TEST(Transport, UsbSensorIsFoundAgainAfterReplugIntoAnotherPort) {
   ASSERT_TRUE(second.ok());
   sys.add_tty("3-2", "ttyACM1", second->slave_path());
   usb.plug(hokuyo("H0000042", "3-2"));
-  device = std::make_unique<DeviceThread>();
+  device = std::make_unique<testing::DeviceThread>();
   device->serve(second->take_master());
   ASSERT_EQ(wait_scans(5), 5U);
   io.stop();
