@@ -50,5 +50,6 @@ void add_can_commands(CLI::App& app, CommandRegistry& registry);
 void add_sim_truck_commands(CLI::App& app, CommandRegistry& registry, const Globals& globals);
 void add_sim_hokuyo_commands(CLI::App& app, CommandRegistry& registry);
 void add_lidar_commands(CLI::App& app, CommandRegistry& registry);
+void add_detect_commands(CLI::App& app, CommandRegistry& registry);
 
 }  // namespace forkliftctl

@@ -22,6 +22,7 @@ int main(int argc, char** argv) {
   forkliftctl::add_sim_truck_commands(cli, registry, globals);
   forkliftctl::add_sim_hokuyo_commands(cli, registry);
   forkliftctl::add_lidar_commands(cli, registry);
+  forkliftctl::add_detect_commands(cli, registry);
 
   try {
     cli.parse(argc, argv);

@@ -1,0 +1,263 @@
+// forkliftctl detect pallet / detect truck: the perception detectors on recorded JSON Lines scans
+// (CONTRACTS.md), one output line per scan (or per left/right pair).
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <iostream>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <numbers>
+#include <optional>
+#include <sstream>
+#include <string>
+
+#include "forkliftctl/commands.hpp"
+#include "perception/pallet_detector.hpp"
+#include "perception/scan_file.hpp"
+#include "perception/truck_detector.hpp"
+
+namespace forkliftctl {
+
+namespace {
+
+using nlohmann::json;
+namespace fp = forklift::perception;
+
+double rad_to_deg(double r) {
+  return r * 180.0 / std::numbers::pi;
+}
+
+// "X,Y,R" -> Voi; nullopt if malformed.
+std::optional<fp::Voi> parse_voi(const std::string& text) {
+  fp::Voi v;
+  char c1 = 0, c2 = 0;
+  std::istringstream in(text);
+  if (!(in >> v.x_m >> c1 >> v.y_m >> c2 >> v.radius_m) || c1 != ',' || c2 != ',' ||
+      !(v.radius_m > 0.0)) {
+    return std::nullopt;
+  }
+  in >> std::ws;
+  if (!in.eof()) return std::nullopt;
+  return v;
+}
+
+json features_json(const fp::PalletFeatures& f) {
+  return {{"face_width", f.face_width},
+          {"far_left", f.far_left},
+          {"near_left", f.near_left},
+          {"far_right", f.far_right},
+          {"near_right", f.near_right},
+          {"slot_width_left", f.slot_width_left},
+          {"slot_width_right", f.slot_width_right},
+          {"slot_center_left", f.slot_center_left},
+          {"slot_center_right", f.slot_center_right}};
+}
+
+json pose_json(const fp::PalletDetection& d) {
+  return {{"x", d.x_m},
+          {"y", d.y_m},
+          {"yaw", d.yaw_rad},
+          {"width", d.width_m},
+          {"type", d.classification.type},
+          {"slots", json::array({{{"center", d.left.center_m}, {"width", d.left.width_m}},
+                                 {{"center", d.right.center_m}, {"width", d.right.width_m}}})}};
+}
+
+json detection_json(std::size_t index, const fp::PalletDetection& d, double elapsed_us) {
+  json j = {{"index", index}, {"detected", d.detected}};
+  if (d.detected) {
+    j.update(pose_json(d));
+  } else {
+    j["reason"] = d.reason;
+    if (!d.classification.accepted && d.classification.rejection.feature[0] != '\0') {
+      const auto& r = d.classification.rejection;
+      j["rejection"] = {{"feature", r.feature},
+                        {"value", r.value},
+                        {"min", r.min},
+                        {"max", r.max},
+                        {"type", r.type}};
+    }
+  }
+  j["features"] = features_json(d.features);
+  j["voi_points"] = d.voi_points;
+  j["face_points"] = d.face_points;
+  j["elapsed_us"] = elapsed_us;
+  return j;
+}
+
+std::string detection_text(std::size_t index, const fp::PalletDetection& d, double elapsed_us) {
+  char buf[320];
+  if (d.detected) {
+    std::snprintf(
+        buf, sizeof buf,
+        "scan %zu: %s pallet at x=%.3f y=%.3f yaw=%.2f deg, width %.3f m, slots %+.3f/%.3f "
+        "%+.3f/%.3f m (%.0f us)",
+        index, d.classification.type, d.x_m, d.y_m, rad_to_deg(d.yaw_rad), d.width_m,
+        d.left.center_m, d.left.width_m, d.right.center_m, d.right.width_m, elapsed_us);
+  } else if (d.classification.rejection.feature[0] != '\0') {
+    std::snprintf(buf, sizeof buf, "scan %zu: no pallet: %s (%.0f us)", index,
+                  fp::describe(d.classification.rejection).c_str(), elapsed_us);
+  } else {
+    std::snprintf(buf, sizeof buf, "scan %zu: no pallet: %s (%.0f us)", index, d.reason,
+                  elapsed_us);
+  }
+  return buf;
+}
+
+int detect_pallet(const std::string& path, const std::string& voi_text, bool as_json,
+                  const std::string& estimator) {
+  std::optional<fp::Voi> voi;
+  if (!voi_text.empty()) {
+    voi = parse_voi(voi_text);
+    if (!voi) {
+      std::cerr << "forkliftctl: error: --voi must be X,Y,R with R > 0, got '" << voi_text << "'\n";
+      return 2;
+    }
+  }
+  fp::PalletDetectorConfig config;
+  if (estimator == "hough") config.estimator = fp::FaceEstimator::kHough;
+  fp::PalletDetector detector(config);
+  const fp::ScanFile file = fp::read_scan_file(path);
+  for (std::size_t i = 0; i < file.scans.size(); ++i) {
+    const fp::ScanRecord& rec = file.scans[i];
+    const std::optional<fp::Voi> use = rec.voi ? rec.voi : voi;
+    const auto t0 = std::chrono::steady_clock::now();
+    fp::PalletDetection d;
+    std::span<const fp::PalletDetection> all;
+    if (use) {
+      d = detector.detect(*rec.scan, *use);
+    } else {
+      all = detector.detect_all(*rec.scan);
+      // The nearest face leads the line; every face found follows in "detections".
+      for (const auto& c : all) {
+        if (!d.detected || std::hypot(c.x_m, c.y_m) < std::hypot(d.x_m, d.y_m)) d = c;
+      }
+      if (!d.detected) d.reason = "no pallet face found";
+    }
+    const double us =
+        std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
+    if (as_json) {
+      json j = detection_json(i, d, us);
+      if (!use) {
+        j["detections"] = json::array();
+        for (const auto& c : all) j["detections"].push_back(pose_json(c));
+      }
+      std::cout << j.dump() << '\n';
+    } else {
+      std::cout << detection_text(i, d, us);
+      if (!use && all.size() > 1) std::cout << " [" << all.size() << " faces]";
+      std::cout << '\n';
+    }
+  }
+  if (!file.ok()) {
+    std::cerr << "forkliftctl: error: " << file.error << '\n';
+    return 1;
+  }
+  return 0;
+}
+
+json side_json(const fp::TruckSide& s) {
+  json j = {{"ok", s.ok}, {"points_above_ground", s.above_ground}, {"band_points", s.band_points}};
+  if (s.ok) {
+    j["distance"] = s.distance_m;
+    j["height"] = s.height_m;
+    j["x"] = s.point.x();
+    j["y"] = s.point.y();
+  } else {
+    j["reason"] = s.reason;
+  }
+  return j;
+}
+
+struct TruckOptions {
+  std::string left, right;
+  bool json = false;
+  double sensor_height = 1.0;
+  double baseline = 0.9;
+  double ground_z = 0.0;
+};
+
+int detect_truck(const TruckOptions& o) {
+  fp::TruckDetectorConfig config;
+  config.left.z_m = config.right.z_m = o.sensor_height;
+  config.left.y_m = 0.5 * o.baseline;
+  config.right.y_m = -0.5 * o.baseline;
+  config.ground_z_m = o.ground_z;
+  fp::TruckDetector detector(config);
+  const fp::ScanFile left = fp::read_scan_file(o.left);
+  const fp::ScanFile right = fp::read_scan_file(o.right);
+  for (const fp::ScanFile* f : {&left, &right}) {
+    if (!f->ok()) {
+      std::cerr << "forkliftctl: error: " << f->error << '\n';
+      return 1;
+    }
+  }
+  if (left.scans.size() != right.scans.size()) {
+    std::cerr << "forkliftctl: warning: " << left.scans.size() << " left and " << right.scans.size()
+              << " right scans; pairing the first "
+              << std::min(left.scans.size(), right.scans.size()) << '\n';
+  }
+  const std::size_t n = std::min(left.scans.size(), right.scans.size());
+  for (std::size_t i = 0; i < n; ++i) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const fp::TruckDetection d = detector.detect(*left.scans[i].scan, *right.scans[i].scan);
+    const double us =
+        std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
+    if (o.json) {
+      json j = {{"index", i}, {"detected", d.detected}};
+      if (d.detected) {
+        j.update({{"height", d.height_m}, {"x", d.x_m}, {"y", d.y_m}, {"yaw", d.yaw_rad}});
+      } else {
+        j["reason"] = d.reason;
+      }
+      j["left"] = side_json(d.left);
+      j["right"] = side_json(d.right);
+      j["elapsed_us"] = us;
+      std::cout << j.dump() << '\n';
+    } else if (d.detected) {
+      std::printf("pair %zu: truck bed %.3f m high at x=%.3f y=%.3f yaw=%.2f deg (%.0f us)\n", i,
+                  d.height_m, d.x_m, d.y_m, rad_to_deg(d.yaw_rad), us);
+    } else {
+      std::printf("pair %zu: no truck bed: %s (%.0f us)\n", i, d.reason, us);
+    }
+  }
+  return 0;
+}
+
+}  // namespace
+
+void add_detect_commands(CLI::App& app, CommandRegistry& registry) {
+  CLI::App* detect = command_group(app, "detect", "run the perception detectors on scan files");
+
+  struct Pallet {
+    std::string scan, voi, estimator = "edgefind";
+    bool json = false;
+  };
+  auto p = std::make_shared<Pallet>();
+  auto* pallet = detect->add_subcommand(
+      "pallet", "detect pallet faces in horizontal scans (one output line per scan)");
+  pallet->add_option("--scan", p->scan, "JSON Lines scan file")->required();
+  pallet->add_option("--voi", p->voi,
+                     "volume of interest X,Y,R in the sensor frame (a line's own \"voi\" wins); "
+                     "without one every face in the scan is searched");
+  pallet
+      ->add_option("--estimator", p->estimator, "edgefind (seed 000, default) or hough (seed 001)")
+      ->check(CLI::IsMember({"edgefind", "hough"}));
+  pallet->add_flag("--json", p->json, "one JSON object per scan");
+  registry.on(pallet, [p] { return detect_pallet(p->scan, p->voi, p->json, p->estimator); });
+
+  auto t = std::make_shared<TruckOptions>();
+  auto* truck = detect->add_subcommand(
+      "truck", "detect the truck bed from left and right vertical scans (paired by line)");
+  truck->add_option("--left", t->left, "JSON Lines scans of the left vertical lidar")->required();
+  truck->add_option("--right", t->right, "JSON Lines scans of the right vertical lidar")
+      ->required();
+  truck->add_option("--sensor-height", t->sensor_height,
+                    "height of both lidars above the ground, m");
+  truck->add_option("--baseline", t->baseline, "lateral distance between the two lidars, m");
+  truck->add_option("--ground-z", t->ground_z, "current ground estimate, m");
+  truck->add_flag("--json", t->json, "one JSON object per pair");
+  registry.on(truck, [t] { return detect_truck(*t); });
+}
+
+}  // namespace forkliftctl
