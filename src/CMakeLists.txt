@@ -32,6 +32,7 @@ forklift_layer(forklift_sim
   INCLUDE_DIRS ${CMAKE_CURRENT_SOURCE_DIR}
   PUBLIC_LIBS forklift_core forklift_vehicle forklift_hokuyo forklift_hal forklift_hal_fake
               tomlplusplus::tomlplusplus Eigen3::Eigen)
+target_link_libraries(forklift_sim PUBLIC forklift_mast_sensor PRIVATE PkgConfig::MODBUS)
 
 file(GLOB APP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/app/*.cpp)
 list(FILTER APP_SOURCES EXCLUDE REGEX ".*/main_forkliftd\\.cpp$")
