@@ -14,6 +14,8 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev libglpk-dev
   # SocketCAN tests inside User-Mode Linux, and the DBC cross-check
   user-mode-linux kmod iproute2 can-utils python3-canmatrix
+  # coverage of src/safety
+  gcovr
   # systemd unit verification
   systemd
 )

@@ -100,6 +100,10 @@ Reason Supervisor::check_faults(const Inputs& in) {
   if (in.bus_off) return Reason::kBusOff;
   const vehicle::VehicleFeedback* fb = in.feedback;
   if (fb == nullptr || fb->wheel_rx_s <= 0.0 || fb->system_rx_s <= 0.0) {
+    // Before the first feedback the truck has not moved under our control: waiting is not a
+    // fault until the grace time is over. Once started, no feedback is lost feedback.
+    const bool starting = state_ == State::kLatched && reason_ == Reason::kStartup;
+    if (!starting) return Reason::kFeedbackLost;
     return in.now_s - start_s_ > timeouts_.startup_grace_s ? Reason::kFeedbackLost
                                                            : Reason::kStartup;
   }
@@ -112,7 +116,8 @@ Reason Supervisor::check_faults(const Inputs& in) {
   if (fb->system.mode == Mode::kFault || fb->system.mode == Mode::kManual) {
     return Reason::kTruckFault;
   }
-  if (was_active_ && enable_sent_ && fb->system.mode != Mode::kActive) return Reason::kTruckFault;
+  // was_active_: we sent enable to an ACTIVE truck last tick; now it is not ACTIVE by itself.
+  if (was_active_ && fb->system.mode != Mode::kActive) return Reason::kTruckFault;
   for (const Freshness& lidar : in.lidars) {
     if (stale(lidar, in.now_s, timeouts_.lidar_s)) return Reason::kLidarLost;
   }
@@ -146,7 +151,7 @@ Output Supervisor::step(const Inputs& in, const Request& request) {
     } else if (fault_now != Reason::kStartup && fault_now != Reason::kFeedbackLost) {
       reason_ = fault_now;  // e-stop, override, fault before the start: latched for it
     }
-  } else if (fault_now != Reason::kNone && fault_now != Reason::kStartup) {
+  } else if (fault_now != Reason::kNone) {
     fault(fault_now);
   }
   if (state_ == State::kLatched && in.reset_requested && fault_now == Reason::kNone) {

@@ -470,6 +470,61 @@ TEST_F(SupervisorTest, FirstReasonIsKept) {
   EXPECT_EQ(out.commands.drive.speed_mps, 0.0);  // but the e-stop still cuts speed at once
 }
 
+TEST_F(SupervisorTest, WheelReportsWithoutSystemStateDoNotStart) {
+  now_ += kDt;
+  feedback_.wheel_rx_s = now_;  // no system state ever
+  in_.now_s = now_;
+  in_.feedback = &feedback_;
+  EXPECT_EQ(sup_.step(in_, request_).reason, Reason::kStartup);
+  EXPECT_EQ(sup_.state(), State::kLatched);
+}
+
+TEST_F(SupervisorTest, LosingTheFeedbackSourceAfterStartIsLost) {
+  tick();
+  request_.motion = true;
+  request_.speed_mps = 0.5;
+  run(0.5);  // moving, still within the start-up grace
+  ASSERT_EQ(sup_.state(), State::kNormal);
+  in_.feedback = nullptr;  // within the start-up grace, but already started
+  in_.now_s = now_ + kDt;
+  const Output out = sup_.step(in_, request_);
+  EXPECT_EQ(out.state, State::kStopping);
+  EXPECT_EQ(out.reason, Reason::kFeedbackLost);
+}
+
+TEST_F(SupervisorTest, ReversingDeceleratesThroughZeroThenAccelerates) {
+  drive(0.5);
+  request_.speed_mps = -0.5;
+  Output out = tick();
+  // Slowing towards the new direction uses the deceleration limit until zero ...
+  EXPECT_NEAR(signed_speed(out), 0.5 - limits_.max_decel_mps2 * kDt, 1e-9);
+  out = run(3.0);
+  EXPECT_NEAR(signed_speed(out), -0.5, 1e-9);  // ... and ends in reverse at the requested speed
+}
+
+TEST_F(SupervisorTest, TruckManualWhileStoppingIsNotEnabled) {
+  drive(0.5);
+  follow_truck_ = false;
+  feedback_.system.mode = Mode::kManual;
+  const Output out = tick();
+  EXPECT_EQ(out.state, State::kStopping);
+  EXPECT_FALSE(out.commands.heartbeat.enable);
+}
+
+TEST_F(SupervisorTest, ResetRefusedWithoutFeedback) {
+  drive(0.5);
+  in_.estop_pressed = true;
+  run(0.5);
+  ASSERT_EQ(sup_.state(), State::kLatched);
+  in_.estop_pressed = false;
+  in_.feedback = nullptr;  // the truck went silent meanwhile
+  in_.reset_requested = true;
+  in_.now_s = now_ + kDt;
+  const Output out = sup_.step(in_, request_);
+  EXPECT_EQ(out.state, State::kLatched);
+  EXPECT_EQ(out.reason, Reason::kEstop);  // the first cause stays reported
+}
+
 TEST_F(SupervisorTest, NullFeedbackIsLost) {
   in_.feedback = nullptr;
   in_.now_s = now_;
