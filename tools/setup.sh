@@ -14,6 +14,8 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev libglpk-dev
   # SocketCAN tests inside User-Mode Linux, and the DBC cross-check
   user-mode-linux kmod iproute2 can-utils python3-canmatrix
+  # Modbus interoperability test (pymodbus 3.0 imports serial_asyncio even for TCP)
+  python3-pymodbus python3-serial-asyncio
   # coverage of src/safety
   gcovr
   # systemd unit verification

@@ -3,3 +3,13 @@ forklift_test(unit_devices
   SOURCES ${UNIT_DEVICES_SOURCES}
   LIBS forklift_estop forklift_mast_sensor forklift_sim forklift_hal forklift_hal_fake
   LABELS devices)
+
+# Interoperability with pymodbus (Debian python3-pymodbus). /usr/bin/python3 on purpose: the
+# python3 first in PATH may be a pyenv one without Debian's packages.
+forklift_test(interop_pymodbus
+  SOURCES pymodbus_interop.cpp
+  LIBS forklift_mast_sensor forklift_hal
+  LABELS modbus)
+target_compile_definitions(interop_pymodbus PRIVATE
+  FORKLIFT_SYSTEM_PYTHON="/usr/bin/python3"
+  FORKLIFT_PYMODBUS_SERVER="${CMAKE_CURRENT_SOURCE_DIR}/pymodbus_server.py")
