@@ -1,0 +1,185 @@
+#!/usr/bin/env python3
+"""Mutation testing of src/safety: every mutant of supervisor.cpp must be killed by unit_safety.
+
+Mutations, one at a time, on code lines (not comments): comparison operators flipped or loosened
+(< <=, > >=, == !=), && <-> ||, true <-> false, numeric constants changed (x -> 0 or x -> 2x),
+whole statements dropped, and if-conditions negated. Each mutant is compiled and the safety tests
+run; a mutant that compiles and passes every test SURVIVED. Mutants listed in
+tools/mutation_equivalent.txt (with the reason they cannot change behaviour) are accepted.
+
+Works on a private copy of the tracked tree (never on the shared working tree), so other builds
+are not disturbed. Exit status 1 if any non-equivalent mutant survives.
+
+  tools/mutate_safety.py [--jobs N] [--limit K] [--report docs/safety-mutation.txt]
+"""
+import argparse
+import os
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+
+TARGET = "src/safety/supervisor.cpp"
+
+COMPARISONS = [("<=", "<"), (">=", ">"), ("==", "!="), ("!=", "=="), ("<", "<="), (">", ">=")]
+
+
+def code_part(line):
+    """The line without a trailing // comment (string literals in this file hold no //)."""
+    i = line.find("//")
+    return line if i < 0 else line[:i]
+
+
+def mutants(lines):
+    """Yields (line_index, description, new_line)."""
+    for i, line in enumerate(lines):
+        code = code_part(line)
+        comment = line[len(code):]
+        stripped = code.strip()
+        if not stripped or stripped.startswith("#") or stripped.startswith("case ") \
+                or "return \"" in stripped:
+            continue
+        # Comparisons: one occurrence at a time. Skip template brackets and the -> operator.
+        for op, repl in COMPARISONS:
+            for m in re.finditer(re.escape(op), code):
+                s, e = m.start(), m.end()
+                before = code[s - 1] if s > 0 else " "
+                after = code[e] if e < len(code) else " "
+                if op in ("<", ">") and (before in "<>-=!" or after in "<>="):
+                    continue
+                if op in ("<", ">") and re.search(r"(clamp|static_cast|array|numeric_limits)\s*$",
+                                                  code[:s]):
+                    continue
+                if op == ">" and before == "-":
+                    continue
+                yield i, f"{op} -> {repl} at col {s + 1}", code[:s] + repl + code[e:] + comment
+        for op, repl in (("&&", "||"), ("||", "&&")):
+            for m in re.finditer(re.escape(op), code):
+                yield i, f"{op} -> {repl} at col {m.start() + 1}", \
+                    code[:m.start()] + repl + code[m.end():] + comment
+        for word, repl in (("true", "false"), ("false", "true")):
+            for m in re.finditer(r"\b%s\b" % word, code):
+                yield i, f"{word} -> {repl} at col {m.start() + 1}", \
+                    code[:m.start()] + repl + code[m.end():] + comment
+        for m in re.finditer(r"(?<![\w.])(\d+\.\d+|\d+)(?![\w.])", code):
+            value = m.group(1)
+            if re.search(r"k\w*Id\b|\[\s*$", code[:m.start()]):
+                continue
+            number = float(value)
+            if number == 0:
+                replacements = {"1.0" if "." in value else "1"}
+            else:
+                replacements = {"0.0" if "." in value else "0",
+                                repr(number * 2) if "." in value else str(int(number) * 2 + 1)}
+            for repl in sorted(replacements):
+                yield i, f"constant {value} -> {repl} at col {m.start() + 1}", \
+                    code[:m.start()] + repl + code[m.end():] + comment
+        if re.match(r"\s*if \(.*\) \{\s*$", code) or re.match(r"\s*if \(.*\)\s*\w.*;\s*$", code):
+            m = re.match(r"(\s*if \()(.*)(\)( \{|\s*\w.*;)\s*)$", code)
+            if m:
+                yield i, "if condition negated", m.group(1) + "!(" + m.group(2) + ")" + m.group(3) \
+                    + comment
+        if stripped.endswith(";") and not stripped.startswith(("return", "const ", "static ",
+                                                               "using ", "}")) \
+                and "=" in stripped or re.match(r"\s*\+\+|\s*\w+\(.*\);\s*$", code):
+            if stripped.endswith(";") and not stripped.startswith(("return", "const ")):
+                yield i, "statement dropped", re.sub(r"\S.*", ";", code, count=1) + comment
+
+
+def load_equivalents(path):
+    entries = {}
+    if os.path.exists(path):
+        for raw in open(path):
+            raw = raw.rstrip("\n")
+            if not raw.strip() or raw.startswith("#"):
+                continue
+            key, _, reason = raw.partition(" | ")
+            entries[key.strip()] = reason.strip()
+    return entries
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--jobs", type=int, default=os.cpu_count() or 2)
+    ap.add_argument("--limit", type=int, default=0, help="stop after this many mutants (0 = all)")
+    ap.add_argument("--report", default="")
+    args = ap.parse_args()
+    root = subprocess.check_output(["git", "rev-parse", "--show-toplevel"], text=True).strip()
+    equivalents = load_equivalents(os.path.join(root, "tools", "mutation_equivalent.txt"))
+
+    work = tempfile.mkdtemp(prefix="forklift-mutation-")
+    try:
+        files = subprocess.check_output(["git", "ls-files", "-z"], cwd=root).split(b"\0")
+        for f in files:
+            if not f:
+                continue
+            src = os.path.join(root, f.decode())
+            dst = os.path.join(work, f.decode())
+            if os.path.isfile(src):
+                os.makedirs(os.path.dirname(dst), exist_ok=True)
+                shutil.copy2(src, dst)
+        build = os.path.join(work, "build")
+        subprocess.check_call(["cmake", "-S", work, "-B", build, "-G", "Ninja",
+                               "-DCMAKE_BUILD_TYPE=Debug", "-DFORKLIFT_BUILD_BENCH=OFF"],
+                              stdout=subprocess.DEVNULL)
+        subprocess.check_call(["ninja", "-C", build, f"-j{args.jobs}", "unit_safety"],
+                              stdout=subprocess.DEVNULL)
+        test = os.path.join(build, "tests", "unit", "safety", "unit_safety")
+        if subprocess.call([test, "--gtest_brief=1"], stdout=subprocess.DEVNULL) != 0:
+            print("the unmutated tests fail: fix them first")
+            return 2
+
+        path = os.path.join(work, TARGET)
+        original = open(path).read()
+        lines = original.split("\n")
+        results = {"killed": 0, "survived": 0, "equivalent": 0, "stillborn": 0}
+        survivors = []
+        started = time.time()
+        for n, (i, what, new_line) in enumerate(mutants(lines)):
+            if args.limit and n >= args.limit:
+                break
+            mutated = lines[:i] + [new_line] + lines[i + 1:]
+            open(path, "w").write("\n".join(mutated))
+            key = f"{TARGET}:{i + 1}: {what}"
+            built = subprocess.call(["ninja", "-C", build, f"-j{args.jobs}", "unit_safety"],
+                                    stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL) == 0
+            if not built:
+                results["stillborn"] += 1
+                continue
+            try:
+                passed = subprocess.call([test, "--gtest_brief=1"], stdout=subprocess.DEVNULL,
+                                         stderr=subprocess.DEVNULL, timeout=60) == 0
+            except subprocess.TimeoutExpired:
+                passed = False  # a hang is detected by the test run: killed
+            if not passed:
+                results["killed"] += 1
+            elif key in equivalents:
+                results["equivalent"] += 1
+            else:
+                results["survived"] += 1
+                survivors.append(f"{key}\n    {new_line.strip()}")
+            print(f"{key}: {'survived' if passed and key not in equivalents else 'ok'}",
+                  flush=True)
+        open(path, "w").write(original)
+        elapsed = time.time() - started
+        summary = (f"mutants: {sum(results.values())}  killed {results['killed']}  "
+                   f"equivalent {results['equivalent']}  survived {results['survived']}  "
+                   f"did not compile {results['stillborn']}  ({elapsed:.0f} s)")
+        print(summary)
+        for s in survivors:
+            print("SURVIVED " + s)
+        if args.report:
+            with open(os.path.join(root, args.report), "w") as out:
+                out.write("# tools/mutate_safety.py " + " ".join(sys.argv[1:]) + "\n")
+                out.write(summary + "\n")
+                for s in survivors:
+                    out.write("SURVIVED " + s + "\n")
+        return 1 if survivors else 0
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
