@@ -256,6 +256,41 @@ TEST(HokuyoSession, DriftAndTimerWrapKeepCaptureTimesWithinOneMillisecond) {
   EXPECT_EQ(status.errors.dropped, 0U);
 }
 
+TEST(HokuyoSession, ConnectsToASensorThatIsAlreadyStreaming) {
+  Rig rig;
+  ASSERT_TRUE(rig.run_until(2.0, [&] { return rig.received.size() >= 3; }));
+  ASSERT_TRUE(rig.device.streaming());
+  // A second client takes over (the daemon restarted): the device is still streaming for the
+  // first one and keeps sending its scans until the new session's QT arrives.
+  const std::size_t commands_before = rig.device.commands().size();
+  ScanPool<8> pool;
+  rig.session = std::make_unique<Session>(
+      SessionConfig{},
+      [&rig]() -> Result<std::unique_ptr<hal::ByteStream>> {
+        rig.pair = std::make_unique<hal::StreamPair>();
+        rig.device.attach(rig.pair->take_b());
+        return rig.pair->take_a();
+      },
+      pool);
+  std::size_t scans = 0;
+  for (int i = 0; i < 20000 && scans < 5; ++i) {
+    rig.clock.advance(0.0001);
+    rig.device.step();
+    rig.clock.advance(0.0001);
+    rig.session->step(rig.clock.now());
+    while (pool.front() != nullptr) {
+      ++scans;
+      pool.release();
+    }
+  }
+  EXPECT_EQ(scans, 5U);
+  EXPECT_EQ(rig.device.commands()[commands_before].substr(0, 3), "QT;");
+  const SessionStatus status = rig.session->status();
+  EXPECT_EQ(status.state, SessionState::kStreaming);
+  EXPECT_EQ(status.errors.malformed, 0U);  // the old stream's scans were drained, not errors
+  EXPECT_EQ(status.errors.timeouts, 0U);
+}
+
 TEST(HokuyoSession, CorruptedScanIsDroppedAndCountedWhileTheStreamContinues) {
   Rig rig;
   ASSERT_TRUE(rig.run_until(2.0, [&] { return rig.received.size() >= 5; }));
