@@ -166,7 +166,7 @@ Result<std::unique_ptr<GpiodLines>> GpiodLines::open(std::span<const GpioLineReq
   const std::string& chip_name = lines.front().url.chip;
   for (const GpioLineRequest& r : lines) {
     if (r.url.chip != chip_name) return bad("all lines of one GpiodLines must be on one chip");
-    if (r.direction == GpioDirection::kOutput && r.url.edges) {
+    if (r.direction != GpioDirection::kInput && r.url.edges) {
       return bad("edge events only on input lines");
     }
   }
@@ -182,9 +182,14 @@ Result<std::unique_ptr<GpiodLines>> GpiodLines::open(std::span<const GpioLineReq
     config.consumer = consumer;
     config.flags = request_flags(r.url);
     const bool output = r.direction == GpioDirection::kOutput;
-    config.request_type = output        ? GPIOD_LINE_REQUEST_DIRECTION_OUTPUT
-                          : r.url.edges ? GPIOD_LINE_REQUEST_EVENT_BOTH_EDGES
-                                        : GPIOD_LINE_REQUEST_DIRECTION_INPUT;
+    if (output) {
+      config.request_type = GPIOD_LINE_REQUEST_DIRECTION_OUTPUT;
+    } else if (r.direction == GpioDirection::kAsIs) {
+      config.request_type = GPIOD_LINE_REQUEST_DIRECTION_AS_IS;
+    } else {
+      config.request_type =
+          r.url.edges ? GPIOD_LINE_REQUEST_EVENT_BOTH_EDGES : GPIOD_LINE_REQUEST_DIRECTION_INPUT;
+    }
     if (gpiod_line_request(line, &config, r.initial ? 1 : 0) != 0) {
       const int err = errno;
       return Error{err == EBUSY ? ErrorCode::kDisconnected : ErrorCode::kIo, err,

@@ -27,7 +27,8 @@ namespace forklift::hal {
 
 enum class GpioBias : std::uint8_t { kAsIs, kDisabled, kPullUp, kPullDown };
 enum class GpioDrive : std::uint8_t { kPushPull, kOpenDrain, kOpenSource };
-enum class GpioDirection : std::uint8_t { kInput, kOutput };
+// kAsIs requests the line without changing its direction, to read it (forkliftctl gpio show).
+enum class GpioDirection : std::uint8_t { kInput, kOutput, kAsIs };
 
 struct GpioLineUrl {
   std::string chip;
