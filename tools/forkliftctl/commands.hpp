@@ -49,6 +49,8 @@ void add_daemon_commands(CLI::App& app, CommandRegistry& registry, const Globals
 void add_can_commands(CLI::App& app, CommandRegistry& registry);
 void add_sim_truck_commands(CLI::App& app, CommandRegistry& registry, const Globals& globals);
 void add_sim_hokuyo_commands(CLI::App& app, CommandRegistry& registry);
+void add_gpio_commands(CLI::App& app, CommandRegistry& registry);
+void add_modbus_commands(CLI::App& app, CommandRegistry& registry);
 void add_lidar_commands(CLI::App& app, CommandRegistry& registry);
 void add_detect_commands(CLI::App& app, CommandRegistry& registry);
 

@@ -21,6 +21,8 @@ int main(int argc, char** argv) {
   forkliftctl::add_can_commands(cli, registry);
   forkliftctl::add_sim_truck_commands(cli, registry, globals);
   forkliftctl::add_sim_hokuyo_commands(cli, registry);
+  forkliftctl::add_gpio_commands(cli, registry);
+  forkliftctl::add_modbus_commands(cli, registry);
   forkliftctl::add_lidar_commands(cli, registry);
   forkliftctl::add_detect_commands(cli, registry);
 
