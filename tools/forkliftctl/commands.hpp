@@ -51,6 +51,7 @@ void add_sim_truck_commands(CLI::App& app, CommandRegistry& registry, const Glob
 void add_sim_hokuyo_commands(CLI::App& app, CommandRegistry& registry);
 void add_gpio_commands(CLI::App& app, CommandRegistry& registry);
 void add_modbus_commands(CLI::App& app, CommandRegistry& registry);
+void add_sim_mast_sensor_commands(CLI::App& app, CommandRegistry& registry);
 void add_lidar_commands(CLI::App& app, CommandRegistry& registry);
 void add_detect_commands(CLI::App& app, CommandRegistry& registry);
 

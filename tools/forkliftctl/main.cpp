@@ -23,6 +23,7 @@ int main(int argc, char** argv) {
   forkliftctl::add_sim_hokuyo_commands(cli, registry);
   forkliftctl::add_gpio_commands(cli, registry);
   forkliftctl::add_modbus_commands(cli, registry);
+  forkliftctl::add_sim_mast_sensor_commands(cli, registry);
   forkliftctl::add_lidar_commands(cli, registry);
   forkliftctl::add_detect_commands(cli, registry);
 

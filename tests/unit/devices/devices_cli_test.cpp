@@ -2,10 +2,13 @@
 // sensor over TCP loopback and over a pty, and against a GPIO chip that does not exist.
 #include <fcntl.h>
 #include <gtest/gtest.h>
+#include <poll.h>
+#include <signal.h>
 #include <spawn.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <array>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -136,6 +139,59 @@ TEST(DevicesCli, GpioShowReportsMissingChipAndBadUrls) {
       forkliftctl({"gpio", "set", "--url", "no-such-gpiochip-cli:1", "--value", "1"});
   EXPECT_EQ(set.exit_code, 1);
   EXPECT_EQ(set.err, "forkliftctl: error: no-such-gpiochip-cli:1: no such GPIO chip\n");
+}
+
+// `forkliftctl sim mast-sensor` in the background: the URL it prints is what `modbus read` uses.
+TEST(DevicesCli, SimMastSensorServesWhatModbusReadPrints) {
+  for (const bool rtu : {false, true}) {
+    std::array<int, 2> out{-1, -1};
+    ASSERT_EQ(::pipe(out.data()), 0);
+    posix_spawn_file_actions_t actions;
+    posix_spawn_file_actions_init(&actions);
+    posix_spawn_file_actions_adddup2(&actions, out[1], 1);
+    posix_spawn_file_actions_addclose(&actions, out[0]);
+    posix_spawn_file_actions_addopen(&actions, 2, "/dev/null", O_WRONLY, 0);
+    std::vector<std::string> words{
+        FORKLIFTCTL_PATH, "sim", "mast-sensor", "--height", "2.5", "--tilt-deg", "1.5",
+        "--unit",         "7",   "--seconds",   "20"};
+    if (rtu) {
+      words.emplace_back("--rtu-pty");
+    } else {
+      words.emplace_back("--listen");
+      words.emplace_back("127.0.0.1:0");
+    }
+    std::vector<char*> argv;
+    for (std::string& w : words) argv.push_back(w.data());
+    argv.push_back(nullptr);
+    pid_t pid = -1;
+    ASSERT_EQ(posix_spawn(&pid, argv[0], &actions, nullptr, argv.data(), environ), 0);
+    posix_spawn_file_actions_destroy(&actions);
+    ::close(out[1]);
+    std::string line;
+    while (line.find('\n') == std::string::npos) {
+      pollfd p{out[0], POLLIN, 0};
+      if (::poll(&p, 1, 10000) <= 0) break;
+      std::array<char, 256> buf{};
+      const ssize_t n = ::read(out[0], buf.data(), buf.size());
+      if (n <= 0) break;
+      line.append(buf.data(), static_cast<std::size_t>(n));
+    }
+    ::close(out[0]);
+    ASSERT_NE(line.find('\n'), std::string::npos) << "no URL printed";
+    const std::string url = line.substr(0, line.find('\n'));
+    EXPECT_EQ(url.rfind(rtu ? "modbus-rtu:///dev/pts/" : "modbus-tcp://127.0.0.1:", 0), 0u) << url;
+    EXPECT_NE(url.find(rtu ? "?slave=7" : "?unit=7"), std::string::npos) << url;
+    const CliRun read =
+        forkliftctl({"modbus", "read", "--url", url, "--register", "0", "--count", "2", "--input"});
+    EXPECT_EQ(read.exit_code, 0) << read.err;
+    EXPECT_EQ(read.out,
+              "    0   2500  0x09c4    2500\n"
+              "    1    150  0x0096     150\n");
+    ::kill(pid, SIGTERM);
+    int status = 0;
+    ::waitpid(pid, &status, 0);
+    EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0);
+  }
 }
 
 }  // namespace
