@@ -40,7 +40,7 @@ struct TruckDetectorConfig {
   double min_forward_m = 0.2;     // ignore returns from the truck's own structure
   double nu_distance = 3.0;
   double nu_height = 2.0;
-  double band_m = 0.20;          // epsilon
+  double band_m = 0.10;          // epsilon: narrower than a pallet set 0.2 m back on the bed
   double search_height_m = 5.0;  // the band is searched downwards from this height
   std::size_t min_points = 3;
   double max_height_difference_m = 0.06;  // left vs right

@@ -19,7 +19,7 @@ struct PrimalOptimum {
 // maximize rho - (1/nu) sum xi_i  s.t.  rho - xi_i <= d_i,  xi_i >= 0,  rho free.
 // GLPK's tolerances are absolute (about 1e-7), so the LP goes to GLPK with d scaled to
 // max |d_i| = 1; LP (1) is equivariant under scaling d, and the optimum is scaled back.
-inline PrimalOptimum glpk_primal(std::span<const double> d, double nu) {
+inline PrimalOptimum glpk_primal(std::span<const double> d, double nu, bool exact = true) {
   const int n = static_cast<int>(d.size());
   double scale = 0.0;
   for (double v : d) scale = std::max(scale, std::abs(v));
@@ -50,7 +50,7 @@ inline PrimalOptimum glpk_primal(std::span<const double> d, double nu) {
   }
   // Polish the simplex basis in exact rational arithmetic: the reference is then the exact optimum
   // of the (scaled) double data.
-  if (glp_exact(lp.get(), &parm) != 0 || glp_get_status(lp.get()) != GLP_OPT) {
+  if (exact && (glp_exact(lp.get(), &parm) != 0 || glp_get_status(lp.get()) != GLP_OPT)) {
     throw std::runtime_error("GLPK's exact simplex did not reach an optimum");
   }
   return {glp_get_obj_val(lp.get()) * scale, glp_get_col_prim(lp.get(), 1) * scale};

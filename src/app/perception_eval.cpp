@@ -1,0 +1,314 @@
+#include "app/perception_eval.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <fstream>
+#include <map>
+#include <memory>
+#include <numbers>
+#include <random>
+#include <vector>
+
+#include "perception/scan_file.hpp"
+#include "perception/truck_detector.hpp"
+#include "sim/lidar_model.hpp"
+#include "sim/ray_caster.hpp"
+#include "sim/scene.hpp"
+
+namespace forklift::app {
+
+namespace {
+
+using nlohmann::json;
+constexpr double kDeg = std::numbers::pi / 180.0;
+
+double wrap(double a) {
+  return std::remainder(a, 2.0 * std::numbers::pi);
+}
+
+json percentiles(std::vector<double> v, double scale = 1.0) {
+  if (v.empty()) return nullptr;
+  std::sort(v.begin(), v.end());
+  const auto at = [&](double q) {
+    return scale * v[static_cast<std::size_t>(std::lround(q * static_cast<double>(v.size() - 1)))];
+  };
+  return {{"p50", at(0.5)}, {"p95", at(0.95)}, {"max", scale * v.back()}};
+}
+
+struct Band {
+  Band(double l, double h) : lo(l), hi(h) {}
+  double lo, hi;
+  int trials = 0, detected = 0;
+  std::vector<double> lateral, depth, yaw, width;
+};
+
+void set_pallet_type(sim::PalletSpec& p, const std::string& type) {
+  if (type.empty()) return;
+  p.face.clear();
+  if (type == "epal") {
+    p.type = sim::PalletType::kEpal;
+  } else if (type == "gma") {
+    p.type = sim::PalletType::kGma;
+  } else if (type == "epal-short") {
+    // The EPAL entered on its 800 mm face: 100/145/100 mm blocks, 227.5 mm openings.
+    p.type = sim::PalletType::kCustom;
+    p.width_m = 0.8, p.depth_m = 1.2, p.height_m = 0.144;
+    p.face = {{-0.35, 0.10}, {0.0, 0.145}, {0.35, 0.10}};
+  } else if (type == "block") {
+    // An ISO 1100 x 1100 block pallet with 120 mm blocks.
+    p.type = sim::PalletType::kCustom;
+    p.width_m = 1.1, p.depth_m = 1.1, p.height_m = 0.144;
+    p.face = {{-0.49, 0.12}, {0.0, 0.12}, {0.49, 0.12}};
+  } else {
+    throw std::invalid_argument("unknown pallet type '" + type +
+                                "' (epal, epal-short, gma, block)");
+  }
+}
+
+// Site-frame point -> sensor frame (x, y).
+perception::Vec2 to_sensor(const Eigen::Isometry3d& sensor, double x, double y, double z) {
+  const Eigen::Vector3d p = sensor.inverse() * Eigen::Vector3d(x, y, z);
+  return {p.x(), p.y()};
+}
+
+double heading_of(const Eigen::Isometry3d& t) {
+  const Eigen::Vector3d x = t.linear().col(0);
+  return std::atan2(x.y(), x.x());
+}
+
+}  // namespace
+
+json run_perception_eval(const sim::Scenario& base, const PerceptionEvalOptions& o) {
+  const auto wall0 = std::chrono::steady_clock::now();
+  perception::PalletDetectorConfig pconfig;
+  pconfig.estimator = o.estimator;
+  perception::PalletDetector detector(pconfig);
+  std::vector<Band> bands{{1.0, 3.0}, {3.0, 5.0}, {5.0, 8.0}, {8.0, 30.0}, {0.0, 1.0}};
+  int pallet_trials = 0, tp = 0, fp_scans = 0, scans = 0;
+  std::map<std::string, int> misses;
+  std::vector<double> elapsed_us;
+  std::unique_ptr<std::ofstream> out;
+  if (!o.out_scans.empty()) out = std::make_unique<std::ofstream>(o.out_scans);
+
+  // Truck results.
+  int truck_trials = 0, truck_detected = 0;
+  std::vector<double> t_height, t_dist, t_yaw, t_us;
+  std::map<std::string, int> truck_misses;
+  std::vector<double> t_height_far, t_dist_far, t_yaw_far;
+  int truck_far_trials = 0, truck_far_detected = 0;
+
+  auto scan = std::make_unique<hokuyo::Scan>();
+  auto left = std::make_unique<hokuyo::Scan>();
+  auto right = std::make_unique<hokuyo::Scan>();
+  for (int trial = 0; trial < o.trials; ++trial) {
+    sim::Scenario s =
+        sim::randomized(base, sim::mix_seed(o.seed, static_cast<std::uint64_t>(trial), 0));
+    s.noise.seed = sim::mix_seed(o.seed, static_cast<std::uint64_t>(trial), 1);
+    if (!o.extrinsic) {
+      s.noise.extrinsic_yaw_sigma_deg = s.noise.extrinsic_pitch_sigma_deg = 0.0;
+      s.noise.extrinsic_roll_sigma_deg = s.noise.extrinsic_offset_sigma_m = 0.0;
+    }
+    std::mt19937_64 rng(sim::mix_seed(o.seed, static_cast<std::uint64_t>(trial), 2));
+    std::uniform_real_distribution<double> u01(0.0, 1.0);
+    const auto uniform = [&](double lo, double hi) { return lo + (hi - lo) * u01(rng); };
+
+    const bool on_truck = s.pallet && s.pallet->on == sim::Support::kTruck;
+    // Truck placement override (the pallet on its bed moves with it).
+    if (s.truck && o.truck_range_m) {
+      const double r = uniform((*o.truck_range_m)[0], (*o.truck_range_m)[1]);
+      const double yaw = s.start.yaw_rad + uniform(-o.truck_yaw_deg, o.truck_yaw_deg) * kDeg;
+      const double dx = s.truck->x_m - (s.pallet ? s.pallet->x_m : 0.0);
+      s.truck->x_m = s.start.x_m + r * std::cos(s.start.yaw_rad);
+      s.truck->y_m = s.start.y_m + r * std::sin(s.start.yaw_rad);
+      s.truck->yaw_rad = yaw;
+      if (on_truck) {
+        s.pallet->x_m = s.truck->x_m - dx * std::cos(yaw);
+        s.pallet->y_m = s.truck->y_m - dx * std::sin(yaw);
+        s.pallet->yaw_rad = yaw;
+      }
+    }
+    if (s.truck && o.truck_height_m) {
+      s.truck->bed_height_m = uniform((*o.truck_height_m)[0], (*o.truck_height_m)[1]);
+    }
+    const double support = on_truck && s.truck ? s.truck->bed_height_m : 0.0;
+    const double mast = support + o.scan_height_m - s.mounts.tine.z_m;
+    const sim::CarriagePose pose{s.start.x_m, s.start.y_m, s.start.yaw_rad, mast, 0.0};
+    const Eigen::Isometry3d tine_pose = sim::sensor_in_site(pose, s.mounts.tine);
+    if (s.pallet) {
+      set_pallet_type(*s.pallet, o.pallet);
+      if (o.range_m && !on_truck) {
+        const double r = uniform((*o.range_m)[0], (*o.range_m)[1]);
+        const double b = heading_of(tine_pose) + uniform(-o.bearing_deg, o.bearing_deg) * kDeg;
+        const Eigen::Vector3d origin = tine_pose.translation();
+        s.pallet->x_m = origin.x() + r * std::cos(b);
+        s.pallet->y_m = origin.y() + r * std::sin(b);
+        s.pallet->yaw_rad = b + uniform(-o.yaw_deg, o.yaw_deg) * kDeg;
+      }
+    }
+
+    const sim::Scene scene = sim::build_scene(s);
+    const sim::RayCaster caster(scene);
+    const sim::LidarModel tine(caster, s.noise, 0);
+    tine.render(tine_pose, static_cast<std::uint64_t>(trial), *scan);
+    ++scans;
+
+    // Ground truth in the (nominal) tine sensor frame.
+    perception::Vec2 truth{0.0, 0.0};
+    double truth_yaw = 0.0, truth_width = 0.0;
+    if (s.pallet) {
+      truth = to_sensor(tine_pose, s.pallet->x_m, s.pallet->y_m, support);
+      truth_yaw = wrap(s.pallet->yaw_rad - heading_of(tine_pose));
+      truth_width = sim::pallet_size(*s.pallet).width_m;
+    }
+    std::optional<perception::Voi> voi;
+    if (o.use_voi) {
+      if (s.pallet) {
+        const double a = uniform(0.0, 2.0 * std::numbers::pi);
+        const double rr = o.voi_offset_m * std::sqrt(u01(rng));
+        voi = perception::Voi{truth.x() + rr * std::cos(a), truth.y() + rr * std::sin(a),
+                              o.voi_radius_m};
+      } else {
+        const perception::Vec2 c = to_sensor(tine_pose, s.mission.voi[0], s.mission.voi[1], 0.0);
+        voi = perception::Voi{c.x(), c.y(), s.mission.voi[2]};
+      }
+    }
+    if (out) *out << perception::scan_to_json_line(*scan, "tine", voi) << '\n';
+
+    // Run the detector; a detection within 0.3 m of the true face centre is the pallet.
+    const auto t0 = std::chrono::steady_clock::now();
+    std::vector<perception::PalletDetection> found;
+    perception::PalletDetection single;
+    if (voi) {
+      single = detector.detect(*scan, *voi);
+      if (single.detected) found.push_back(single);
+    } else {
+      const auto all = detector.detect_all(*scan);
+      found.assign(all.begin(), all.end());
+    }
+    elapsed_us.push_back(
+        std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count());
+    const perception::PalletDetection* hit = nullptr;
+    bool false_positive = false;
+    for (const auto& d : found) {
+      if (s.pallet && std::hypot(d.x_m - truth.x(), d.y_m - truth.y()) < 0.3) {
+        hit = &d;
+      } else {
+        false_positive = true;
+      }
+    }
+    fp_scans += false_positive ? 1 : 0;
+    if (s.pallet) {
+      ++pallet_trials;
+      const double range = truth.norm();
+      Band* band = &bands.back();
+      for (Band& b : bands) {
+        if (range >= b.lo && range < b.hi) {
+          band = &b;
+          break;
+        }
+      }
+      ++band->trials;
+      if (hit) {
+        ++tp;
+        ++band->detected;
+        const perception::Vec2 n{std::cos(truth_yaw), std::sin(truth_yaw)};
+        const perception::Vec2 along{-n.y(), n.x()};
+        const perception::Vec2 e = perception::Vec2{hit->x_m, hit->y_m} - truth;
+        band->lateral.push_back(std::abs(along.dot(e)));
+        band->depth.push_back(std::abs(n.dot(e)));
+        band->yaw.push_back(std::abs(wrap(hit->yaw_rad - truth_yaw)));
+        band->width.push_back(std::abs(hit->width_m - truth_width));
+      } else {
+        ++misses[voi && !single.detected ? std::string(single.reason)
+                                         : std::string("no detection at the pallet")];
+      }
+    }
+
+    // Truck bed from the left and right vertical lidars.
+    if (s.truck) {
+      const double tmast = o.truck_sensor_height_m - s.mounts.left.z_m;
+      const sim::CarriagePose tpose{s.start.x_m, s.start.y_m, s.start.yaw_rad, tmast, 0.0};
+      const sim::LidarModel lm(caster, s.noise, 1), rm(caster, s.noise, 2);
+      lm.render(sim::sensor_in_site(tpose, s.mounts.left), static_cast<std::uint64_t>(trial),
+                *left);
+      rm.render(sim::sensor_in_site(tpose, s.mounts.right), static_cast<std::uint64_t>(trial),
+                *right);
+      perception::TruckDetectorConfig tc;
+      tc.left = {s.mounts.left.x_m, s.mounts.left.y_m, tmast + s.mounts.left.z_m, 0.0, true};
+      tc.right = {s.mounts.right.x_m, s.mounts.right.y_m, tmast + s.mounts.right.z_m, 0.0, true};
+      perception::TruckDetector td(tc);
+      const auto t1 = std::chrono::steady_clock::now();
+      const auto d = td.detect(*left, *right);
+      t_us.push_back(
+          std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t1).count());
+      // Truth in the carriage frame projected on the ground (the detector's frame).
+      const Eigen::Isometry3d carriage = sim::carriage_in_site(tpose);
+      const perception::Vec2 edge = to_sensor(carriage, s.truck->x_m, s.truck->y_m, 0.0);
+      const double yaw = wrap(s.truck->yaw_rad - heading_of(carriage));
+      const bool far = edge.x() >= 5.0;
+      (far ? truck_far_trials : truck_trials)++;
+      if (d.detected) {
+        (far ? truck_far_detected : truck_detected)++;
+        const perception::Vec2 n{std::cos(yaw), std::sin(yaw)};
+        (far ? t_height_far : t_height).push_back(std::abs(d.height_m - s.truck->bed_height_m));
+        (far ? t_dist_far : t_dist)
+            .push_back(std::abs(n.dot(perception::Vec2{d.x_m, d.y_m} - edge)));
+        (far ? t_yaw_far : t_yaw).push_back(std::abs(wrap(d.yaw_rad - yaw)));
+      } else {
+        ++truck_misses[d.reason];
+      }
+    }
+  }
+
+  json report;
+  report["trials"] = o.trials;
+  report["seed"] = o.seed;
+  report["estimator"] = o.estimator == perception::FaceEstimator::kHough ? "hough" : "edgefind";
+  report["voi"] = o.use_voi;
+  report["scans"] = scans;
+  report["false_positive_scans"] = fp_scans;
+  report["false_positive_rate"] = scans > 0 ? static_cast<double>(fp_scans) / scans : 0.0;
+  if (pallet_trials > 0) {
+    json p;
+    p["trials"] = pallet_trials;
+    p["detected"] = tp;
+    p["detection_rate"] = static_cast<double>(tp) / pallet_trials;
+    json jb = json::array();
+    for (const Band& b : bands) {
+      if (b.trials == 0) continue;
+      jb.push_back({{"range_m", {b.lo, b.hi}},
+                    {"trials", b.trials},
+                    {"detected", b.detected},
+                    {"detection_rate", static_cast<double>(b.detected) / b.trials},
+                    {"lateral_error_m", percentiles(b.lateral)},
+                    {"depth_error_m", percentiles(b.depth)},
+                    {"yaw_error_deg", percentiles(b.yaw, 1.0 / kDeg)},
+                    {"width_error_m", percentiles(b.width)}});
+    }
+    p["bands"] = jb;
+    p["misses"] = misses;
+    report["pallet"] = p;
+  }
+  report["detector_us"] = percentiles(elapsed_us);
+  if (truck_trials + truck_far_trials > 0) {
+    report["truck"] = {{"trials", truck_trials},
+                       {"detected", truck_detected},
+                       {"height_error_m", percentiles(t_height)},
+                       {"distance_error_m", percentiles(t_dist)},
+                       {"heading_error_deg", percentiles(t_yaw, 1.0 / kDeg)},
+                       {"far",
+                        {{"trials", truck_far_trials},
+                         {"detected", truck_far_detected},
+                         {"height_error_m", percentiles(t_height_far)},
+                         {"distance_error_m", percentiles(t_dist_far)},
+                         {"heading_error_deg", percentiles(t_yaw_far, 1.0 / kDeg)}}},
+                       {"misses", truck_misses},
+                       {"detector_us", percentiles(t_us)}};
+  }
+  report["wall_s"] =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+  return report;
+}
+
+}  // namespace forklift::app
