@@ -179,8 +179,7 @@ nlohmann::json send_request(const std::string& path, const nlohmann::json& reque
   }
   if (!write_all(fd, request.dump() + "\n")) throw sys_error("sending to " + path);
   std::string reply;
-  const auto deadline =
-      std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
   while (reply.find('\n') == std::string::npos) {
     const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
         deadline - std::chrono::steady_clock::now());

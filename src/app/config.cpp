@@ -1,11 +1,11 @@
 #include "app/config.hpp"
 
 #include <fmt/format.h>
+#include <toml++/toml.h>
 
 #include <fstream>
 #include <set>
 #include <sstream>
-#include <toml++/toml.h>
 
 namespace forklift::app {
 
@@ -97,7 +97,8 @@ class TableReader {
       for (const toml::node& element : *array) {
         auto v = element.value_exact<std::int64_t>();
         if (!v || *v < 0 || *v > 4095) {
-          fail(element.source(), fmt::format("'{}' must hold CPU numbers (0..4095)", qualified(key)));
+          fail(element.source(),
+               fmt::format("'{}' must hold CPU numbers (0..4095)", qualified(key)));
         }
         out.push_back(static_cast<int>(*v));
       }
@@ -106,8 +107,9 @@ class TableReader {
   }
 
   [[noreturn]] void type_error(const toml::node& node, const char* key, const char* wanted) const {
-    fail(node.source(), fmt::format("'{}' must be {}, not {}", qualified(key), wanted,
-                                    toml::impl::node_type_friendly_names[static_cast<int>(node.type())]));
+    fail(node.source(),
+         fmt::format("'{}' must be {}, not {}", qualified(key), wanted,
+                     toml::impl::node_type_friendly_names[static_cast<int>(node.type())]));
   }
 
   const toml::table& table_;
@@ -126,8 +128,8 @@ const toml::table& section(TableReader& parent, const char* name) {
   return *node->as_table();
 }
 
-const std::set<std::string> kLogLevels = {"trace", "debug", "info", "warn", "error", "critical",
-                                          "off"};
+const std::set<std::string> kLogLevels = {"trace", "debug",    "info", "warn",
+                                          "error", "critical", "off"};
 
 }  // namespace
 
@@ -206,6 +208,39 @@ Config parse_config(const std::string& text, const std::string& path) {
   sim.read("seed", config.sim_truck.seed);
   sim.read_positive("rate_hz", config.sim_truck.rate_hz);
   sim.reject_unknown();
+
+  TableReader sim_world(section(top, "sim"), "sim", path);
+  sim_world.read("scenario", config.sim.scenario);
+  if (!config.sim.scenario.empty() && config.sim.scenario.front() != '/') {
+    const auto slash = path.find_last_of('/');
+    if (slash != std::string::npos)
+      config.sim.scenario = path.substr(0, slash + 1) + config.sim.scenario;
+  }
+  sim_world.reject_unknown();
+
+  TableReader lidar(section(top, "lidar"), "lidar", path);
+  for (const char* name : {"tine", "left", "right"}) {
+    if (lidar.node(name) == nullptr) {
+      lidar.known(name);
+      continue;
+    }
+    TableReader one(section(lidar, name), std::string("lidar.") + name, path);
+    LidarSection l;
+    l.name = name;
+    one.require("url", l.url);
+    const bool known_scheme = l.url.rfind("tcp://", 0) == 0 || l.url.rfind("serial://", 0) == 0 ||
+                              l.url.rfind("usb://", 0) == 0 || l.url == std::string("sim:") + name;
+    if (!known_scheme) {
+      one.fail(one.node("url")->source(),
+               fmt::format("'lidar.{}.url' = \"{}\": expected tcp://HOST:PORT, "
+                           "serial:///dev/ttyACMn, usb://SERIAL or \"sim:{}\"",
+                           name, l.url, name));
+    }
+    one.read("intensity", l.intensity);
+    one.reject_unknown();
+    config.lidars.push_back(l);
+  }
+  lidar.reject_unknown();
 
   TableReader bench(section(top, "bench"), "bench", path);
   bench.read_positive("default_duration_s", config.bench.default_duration_s);

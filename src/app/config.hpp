@@ -11,7 +11,8 @@ namespace forklift::app {
 
 class ConfigError : public std::runtime_error {
  public:
-  ConfigError(std::string file, std::uint32_t line, std::uint32_t column, const std::string& message);
+  ConfigError(std::string file, std::uint32_t line, std::uint32_t column,
+              const std::string& message);
   [[nodiscard]] const std::string& file() const { return file_; }
   [[nodiscard]] std::uint32_t line() const { return line_; }
   [[nodiscard]] std::uint32_t column() const { return column_; }
@@ -51,13 +52,26 @@ struct VehicleSection {
   double max_steer_deg = 70.0;
   double max_lift_mps = 0.3;
   double max_tilt_deg = 8.0;
-  double stop_decel_mps2 = 1.0;      // requested deceleration for a controlled stop
-  double shutdown_timeout_s = 5.0;   // --run-for / SIGTERM: longest wait for standstill
+  double stop_decel_mps2 = 1.0;     // requested deceleration for a controlled stop
+  double shutdown_timeout_s = 5.0;  // --run-for / SIGTERM: longest wait for standstill
 };
 
 struct SimTruckSection {
   std::uint64_t seed = 1;
   double rate_hz = 200.0;  // gateway + model step rate on the simulation thread
+};
+
+// One Hokuyo of the configuration: [lidar.tine], [lidar.left], [lidar.right].
+struct LidarSection {
+  std::string name;        // "tine" (horizontal, pallets), "left" / "right" (vertical, truck beds)
+  std::string url;         // tcp://HOST:PORT, serial:///dev/ttyACM0, usb://SERIAL, sim:NAME
+  bool intensity = false;  // ME (range + intensity) instead of MD
+};
+
+struct SimSection {
+  // The scene the simulated LIDARs see (CONTRACTS.md scenario format); relative paths are taken
+  // from the configuration file's folder. Empty: the ground and nothing else.
+  std::string scenario;
 };
 
 struct BenchSection {
@@ -72,6 +86,8 @@ struct Config {
   CommandServerSection command_server;
   VehicleSection vehicle;
   SimTruckSection sim_truck;
+  SimSection sim;
+  std::vector<LidarSection> lidars;
   BenchSection bench;
 };
 

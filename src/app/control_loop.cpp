@@ -6,16 +6,20 @@ namespace forklift::app {
 
 const char* to_string(LoopPhase phase) {
   switch (phase) {
-    case LoopPhase::kRunning: return "running";
-    case LoopPhase::kStopping: return "stopping";
-    case LoopPhase::kStopped: return "stopped";
+    case LoopPhase::kRunning:
+      return "running";
+    case LoopPhase::kStopping:
+      return "stopping";
+    case LoopPhase::kStopped:
+      return "stopped";
   }
   return "unknown";
 }
 
 ControlLoop::ControlLoop(vehicle::VehicleLink& link, const ControlLoopParams& params,
-                         core::EventLog& log)
+                         core::EventLog& log, LidarSet* lidars)
     : link_(link),
+      lidars_(lidars),
       params_(params),
       log_(log),
       bench_(params.limits),
@@ -77,6 +81,7 @@ void ControlLoop::step(double now_s, std::uint64_t cycle, bool late) {
     last_wheel_rx_s_ = fb.wheel_rx_s;
   }
   if (late) ++late_cycles_;
+  if (lidars_ != nullptr) lidars_->poll(now_s);
 
   bool reset = false;
   take_commands(now_s, reset);
@@ -95,6 +100,13 @@ void ControlLoop::step(double now_s, std::uint64_t cycle, bool late) {
   in.bus_off = link_.health().bus_off || link_.bus_stats().bus_off;
   in.reset_requested = reset;
   in.shutdown = phase_ != LoopPhase::kRunning;
+  if (lidars_ != nullptr) {
+    // Freshness of every sensor; which ones are required is the mission's choice (bench: none).
+    for (std::size_t i = 0; i < kMaxLidars; ++i) {
+      in.lidars[i].last_s =
+          lidars_->loop_state()[i].scans > 0 ? lidars_->loop_state()[i].last_arrival_s : -1.0;
+    }
+  }
   safety::Request request;
   request.engage = phase_ != LoopPhase::kStopped;
   request.motion = setpoint.motion;
@@ -153,6 +165,7 @@ void ControlLoop::step(double now_s, std::uint64_t cycle, bool late) {
   s.jog_remaining_s = bench_.jog_remaining_s(now_s);
   s.operator_commands = operator_commands_;
   s.commands_dropped = commands_.dropped();
+  if (lidars_ != nullptr) s.lidars = lidars_->loop_state();
   status_.publish();
 }
 

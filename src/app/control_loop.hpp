@@ -6,6 +6,7 @@
 #include <atomic>
 #include <cstdint>
 
+#include "app/lidar_set.hpp"
 #include "control/bench_commander.hpp"
 #include "core/event_log.hpp"
 #include "core/spsc_ring.hpp"
@@ -50,11 +51,14 @@ struct LoopStatus {
   double jog_remaining_s = 0.0;
   std::uint64_t operator_commands = 0;
   std::uint64_t commands_dropped = 0;  // operator commands refused because the queue was full
+  std::array<LidarLoopState, kMaxLidars> lidars{};
 };
 
 class ControlLoop {
  public:
-  ControlLoop(vehicle::VehicleLink& link, const ControlLoopParams& params, core::EventLog& log);
+  // `lidars` may be null (no LIDAR configured); it must outlive the loop otherwise.
+  ControlLoop(vehicle::VehicleLink& link, const ControlLoopParams& params, core::EventLog& log,
+              LidarSet* lidars = nullptr);
 
   // Loop thread. `late`: this cycle missed its deadline (the executor skipped ahead).
   void step(double now_s, std::uint64_t cycle, bool late = false);
@@ -72,6 +76,7 @@ class ControlLoop {
   void log_transitions(double now_s, const safety::Output& out);
 
   vehicle::VehicleLink& link_;
+  LidarSet* lidars_;
   ControlLoopParams params_;
   core::EventLog& log_;
   control::BenchCommander bench_;

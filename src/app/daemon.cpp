@@ -13,6 +13,7 @@
 #include "app/command_server.hpp"
 #include "app/control_loop.hpp"
 #include "app/device_factory.hpp"
+#include "app/lidar_set.hpp"
 #include "app/logging.hpp"
 #include "app/status_json.hpp"
 #include "app/watchdog_gate.hpp"
@@ -58,7 +59,8 @@ double monotonic_s() {
 control::OperatorCommand operator_command(const nlohmann::json& r, const BenchSection& bench) {
   const auto number = [&](const char* key) -> std::optional<double> {
     if (!r.contains(key)) return std::nullopt;
-    if (!r[key].is_number()) throw std::invalid_argument(std::string("'") + key + "' must be a number");
+    if (!r[key].is_number())
+      throw std::invalid_argument(std::string("'") + key + "' must be a number");
     const double v = r[key].get<double>();
     if (!std::isfinite(v)) throw std::invalid_argument(std::string("'") + key + "' must be finite");
     return v;
@@ -132,7 +134,8 @@ int Daemon::run(std::optional<double> run_for_s, const std::string& stats_json_p
   Devices devices = build_devices(config_);
   core::EventLog loop_log;
   vehicle::VehicleLink link(*devices.vehicle_can);
-  ControlLoop control(link, loop_params(config_), loop_log);
+  LidarSet lidars(config_, devices.sim.get());
+  ControlLoop control(link, loop_params(config_), loop_log, &lidars);
 
   std::vector<core::EventLog*> logs{&loop_log};
   if (devices.sim) logs.push_back(&devices.sim->log());
@@ -146,52 +149,53 @@ int Daemon::run(std::optional<double> run_for_s, const std::string& stats_json_p
   core::LoopExecutor executor(loop_config);
 
   if (devices.sim) devices.sim->start();
+  lidars.start();
   const double period_s = 1.0 / config_.loop.rate_hz;
   const core::RtReport rt = executor.start([&control, period_s](const core::Tick& tick) {
     // A cycle that woke a whole period late has overrun: the supervisor counts them.
     control.step(tick.wake_s, tick.cycle, tick.wake_s - tick.deadline_s > period_s);
   });
-  spdlog::info("loop at {:.0f} Hz; SCHED_FIFO {} (priority {}), affinity {}, memory locked {}, "
-               "PREEMPT_RT {}",
-               config_.loop.rate_hz, rt.fifo_obtained ? "obtained" : "not used", rt.priority,
-               rt.affinity_obtained ? "set" : "not set", rt.memory_locked, rt.preempt_rt);
+  spdlog::info(
+      "loop at {:.0f} Hz; SCHED_FIFO {} (priority {}), affinity {}, memory locked {}, "
+      "PREEMPT_RT {}",
+      config_.loop.rate_hz, rt.fifo_obtained ? "obtained" : "not used", rt.priority,
+      rt.affinity_obtained ? "set" : "not set", rt.memory_locked, rt.preempt_rt);
   if (!rt.detail.empty()) spdlog::info("real-time setup: {}", rt.detail);
 
   const std::string socket_path = config_.command_server.socket == "auto"
                                       ? default_socket_path(SocketSide::kServer)
                                       : config_.command_server.socket;
-  const StatusContext context{config_, devices, rt, started_s};
-  CommandServer server(socket_path, config_.command_server.mode,
-                       [&](const nlohmann::json& request) -> nlohmann::json {
-                         const std::string cmd = request["cmd"].get<std::string>();
-                         if (cmd == "status") {
-                           return {{"ok", true},
-                                   {"status", status_to_json(context, control.read_status(),
-                                                             executor.stats())}};
-                         }
-                         if (cmd == "jog" || cmd == "mast" || cmd == "stop" || cmd == "reset") {
-                           const LoopStatus& now = control.read_status();
-                           if ((cmd == "jog" || cmd == "mast") &&
-                               now.safety_state == safety::State::kLatched &&
-                               now.safety_reason != safety::Reason::kStartup) {
-                             return {{"ok", false},
-                                     {"error", std::string("the safety supervisor is latched (") +
-                                                   safety::to_string(now.safety_reason) +
-                                                   "): clear the cause, then forkliftctl reset"}};
-                           }
-                           if (!control.push_command(operator_command(request, config_.bench))) {
-                             return {{"ok", false}, {"error", "command queue full, try again"}};
-                           }
-                           return {{"ok", true}};
-                         }
-                         if (cmd == "sim_fault") {
-                           if (!devices.sim) {
-                             return {{"ok", false}, {"error", "no simulated devices configured"}};
-                           }
-                           return devices.sim->apply_fault(request);
-                         }
-                         return {{"ok", false}, {"error", "unknown command '" + cmd + "'"}};
-                       });
+  const StatusContext context{config_, devices, lidars, rt, started_s};
+  CommandServer server(
+      socket_path, config_.command_server.mode,
+      [&](const nlohmann::json& request) -> nlohmann::json {
+        const std::string cmd = request["cmd"].get<std::string>();
+        if (cmd == "status") {
+          return {{"ok", true},
+                  {"status", status_to_json(context, control.read_status(), executor.stats())}};
+        }
+        if (cmd == "jog" || cmd == "mast" || cmd == "stop" || cmd == "reset") {
+          const LoopStatus& now = control.read_status();
+          if ((cmd == "jog" || cmd == "mast") && now.safety_state == safety::State::kLatched &&
+              now.safety_reason != safety::Reason::kStartup) {
+            return {{"ok", false},
+                    {"error", std::string("the safety supervisor is latched (") +
+                                  safety::to_string(now.safety_reason) +
+                                  "): clear the cause, then forkliftctl reset"}};
+          }
+          if (!control.push_command(operator_command(request, config_.bench))) {
+            return {{"ok", false}, {"error", "command queue full, try again"}};
+          }
+          return {{"ok", true}};
+        }
+        if (cmd == "sim_fault") {
+          if (!devices.sim) {
+            return {{"ok", false}, {"error", "no simulated devices configured"}};
+          }
+          return devices.sim->apply_fault(request);
+        }
+        return {{"ok", false}, {"error", "unknown command '" + cmd + "'"}};
+      });
   spdlog::info("forkliftd {} serving on {}", config_.path, server.path());
 
   hal::SdNotifier notifier;
@@ -232,6 +236,7 @@ int Daemon::run(std::optional<double> run_for_s, const std::string& stats_json_p
   }
   executor.request_stop();
   executor.join();
+  lidars.stop();
   if (devices.sim) devices.sim->stop();
 
   const core::LoopStatsSnapshot stats = executor.final_stats();

@@ -11,9 +11,9 @@
 namespace forklift::app {
 
 struct Devices {
-  std::unique_ptr<SimWorld> sim;            // present when any device is simulated
-  std::unique_ptr<hal::CanBus> owned_can;   // a real bus opened for the vehicle
-  hal::CanBus* vehicle_can = nullptr;       // what the vehicle link uses
+  std::unique_ptr<SimWorld> sim;           // present when any device is simulated
+  std::unique_ptr<hal::CanBus> owned_can;  // a real bus opened for the vehicle
+  hal::CanBus* vehicle_can = nullptr;      // what the vehicle link uses
 };
 
 // Throws std::runtime_error when a real device cannot be opened (with the reason).

@@ -15,12 +15,18 @@ namespace {
 
 spdlog::level::level_enum to_spdlog(core::LogLevel level) {
   switch (level) {
-    case core::LogLevel::kTrace: return spdlog::level::trace;
-    case core::LogLevel::kDebug: return spdlog::level::debug;
-    case core::LogLevel::kInfo: return spdlog::level::info;
-    case core::LogLevel::kWarn: return spdlog::level::warn;
-    case core::LogLevel::kError: return spdlog::level::err;
-    case core::LogLevel::kCritical: return spdlog::level::critical;
+    case core::LogLevel::kTrace:
+      return spdlog::level::trace;
+    case core::LogLevel::kDebug:
+      return spdlog::level::debug;
+    case core::LogLevel::kInfo:
+      return spdlog::level::info;
+    case core::LogLevel::kWarn:
+      return spdlog::level::warn;
+    case core::LogLevel::kError:
+      return spdlog::level::err;
+    case core::LogLevel::kCritical:
+      return spdlog::level::critical;
   }
   return spdlog::level::info;
 }

@@ -1,9 +1,9 @@
 // forkliftd: the controller daemon. Parses the command line, loads the configuration and hands
 // over to Daemon. Exit codes (CONTRACTS.md): 0 success, 1 runtime failure, 2 bad arguments or
 // configuration.
-#include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
 
+#include <CLI/CLI.hpp>
 #include <cstdio>
 #include <iostream>
 #include <optional>
@@ -13,6 +13,7 @@
 #include "app/duration.hpp"
 #include "app/logging.hpp"
 #include "forklift_version.hpp"
+#include "sim/scenario.hpp"
 
 int main(int argc, char** argv) {
   using namespace forklift;
@@ -55,6 +56,9 @@ int main(int argc, char** argv) {
     app::Daemon daemon(config);
     code = daemon.run(run_for_s, stats_json);
   } catch (const app::ConfigError& e) {
+    std::cerr << e.what() << '\n';
+    code = 2;
+  } catch (const sim::ScenarioError& e) {  // the scenario named by [sim] scenario
     std::cerr << e.what() << '\n';
     code = 2;
   } catch (const std::exception& e) {

@@ -8,6 +8,19 @@ namespace forklift::app {
 
 namespace {
 
+sim::Scenario scenario_of(const Config& config) {
+  return config.sim.scenario.empty() ? sim::Scenario{} : sim::load_scenario(config.sim.scenario);
+}
+
+sim::SimTruckConfig truck_config(const Config& config, const sim::Scenario& scenario) {
+  sim::SimTruckConfig c;
+  c.seed = config.sim_truck.seed;
+  c.start_x_m = scenario.start.x_m;
+  c.start_y_m = scenario.start.y_m;
+  c.start_yaw_rad = scenario.start.yaw_rad;
+  return c;
+}
+
 core::LoopConfig sim_loop_config(const Config& config) {
   core::LoopConfig c;
   c.rate_hz = config.sim_truck.rate_hz;
@@ -17,13 +30,59 @@ core::LoopConfig sim_loop_config(const Config& config) {
 }  // namespace
 
 SimWorld::SimWorld(const Config& config)
-    : bus_(clock_, hal::FakeCanBusOptions{.max_endpoints = 3, .seed = config.sim_truck.seed}),
+    : scenario_(scenario_of(config)),
+      bus_(clock_, hal::FakeCanBusOptions{.max_endpoints = 3, .seed = config.sim_truck.seed}),
       daemon_endpoint_(bus_.connect("forkliftd")),
       truck_endpoint_(bus_.connect("truck")),
-      truck_(*truck_endpoint_, sim::SimTruckConfig{.seed = config.sim_truck.seed}),
-      executor_(sim_loop_config(config)) {}
+      truck_(*truck_endpoint_, truck_config(config, scenario_)),
+      executor_(sim_loop_config(config)) {
+  for (const LidarSection& l : config.lidars) {
+    if (l.url != "sim:" + l.name) continue;
+    if (!caster_) {
+      scene_ = std::make_unique<sim::Scene>(sim::build_scene(scenario_));
+      caster_ = std::make_unique<sim::RayCaster>(*scene_);
+    }
+    SimLidar lidar;
+    lidar.name = l.name;
+    lidar.mount = l.name == "tine"   ? scenario_.mounts.tine
+                  : l.name == "left" ? scenario_.mounts.left
+                                     : scenario_.mounts.right;
+    const sim::ForkliftState& start = truck_.state();
+    lidar.pose = std::make_unique<core::TripleBuffer<sim::CarriagePose>>(sim::CarriagePose{
+        start.x_m, start.y_m, start.yaw_rad, start.mast_height_m, start.tilt_rad});
+    const auto sensor_id = static_cast<std::uint32_t>(lidars_.size());
+    lidar.model = std::make_unique<sim::LidarModel>(*caster_, scenario_.noise, sensor_id);
+    sim::SimHokuyoParams params;
+    params.serial = "H00000" + std::to_string(10 + sensor_id);
+    core::TripleBuffer<sim::CarriagePose>* pose = lidar.pose.get();
+    const sim::Mount mount = lidar.mount;
+    auto device = std::make_unique<sim::SimHokuyo>(
+        params,
+        sim::scene_scan_source(*lidar.model,
+                               [pose, mount](double /*host_time_s*/) {
+                                 return sim::sensor_in_site(pose->read(), mount);
+                               }),
+        clock_.now());
+    auto server = sim::SimHokuyoServer::listen_tcp(std::move(device), clock_, "127.0.0.1", 0);
+    if (!server.ok()) {
+      throw std::runtime_error("cannot start the simulated Hokuyo " + l.name + ": " +
+                               server.error().what);
+    }
+    lidar.server = std::move(server.value());
+    lidars_.push_back(std::move(lidar));
+  }
+}
 
-SimWorld::~SimWorld() { stop(); }
+std::string SimWorld::lidar_url(const std::string& name) const {
+  for (const SimLidar& l : lidars_) {
+    if (l.name == name) return "tcp://127.0.0.1:" + std::to_string(l.server->port());
+  }
+  return "";
+}
+
+SimWorld::~SimWorld() {
+  stop();
+}
 
 void SimWorld::start() {
   if (started_) return;
@@ -47,6 +106,11 @@ void SimWorld::step(double now_s) {
               static_cast<int>(status.reason));
     last_mode_ = status.mode;
   }
+  const sim::ForkliftState& truck = truck_.state();
+  for (SimLidar& l : lidars_) {
+    l.pose->write(sim::CarriagePose{truck.x_m, truck.y_m, truck.yaw_rad, truck.mast_height_m,
+                                    truck.tilt_rad});
+  }
   SimTruckSnapshot& snap = snapshot_.back();
   snap.truck = truck_.state();
   snap.gateway = status;
@@ -63,7 +127,8 @@ nlohmann::json SimWorld::apply_fault(const nlohmann::json& r) {
   }
   const auto probability = [&](const char* key) {
     const double p = r[key].get<double>();
-    if (!(p >= 0.0 && p <= 1.0)) throw std::invalid_argument(std::string(key) + " must be in [0, 1]");
+    if (!(p >= 0.0 && p <= 1.0))
+      throw std::invalid_argument(std::string(key) + " must be in [0, 1]");
     return p;
   };
   if (r.value("clear", false)) {
@@ -85,7 +150,8 @@ nlohmann::json SimWorld::apply_fault(const nlohmann::json& r) {
   if (r.contains("estop")) truck_.gateway().set_estop(r["estop"].get<bool>());
   if (r.contains("override")) truck_.gateway().set_operator_override(r["override"].get<bool>());
   if (r.contains("manual")) truck_.gateway().set_manual_mode(r["manual"].get<bool>());
-  if (r.contains("actuator_fault")) truck_.gateway().set_actuator_fault(r["actuator_fault"].get<bool>());
+  if (r.contains("actuator_fault"))
+    truck_.gateway().set_actuator_fault(r["actuator_fault"].get<bool>());
   return {{"ok", true}};
 }
 
@@ -96,7 +162,17 @@ nlohmann::json SimWorld::status_json() {
     return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr);
   };
   constexpr double kRadToDeg = 180.0 / M_PI;
-  return {{"truck",
+  nlohmann::json lidars = nlohmann::json::object();
+  for (const SimLidar& l : lidars_) {
+    const sim::SimHokuyoServerStats st = l.server->stats();
+    lidars[l.name] = {{"port", l.server->port()},
+                      {"state", sim::to_string(st.state)},
+                      {"connections", st.connections},
+                      {"scans_sent", st.scans_sent},
+                      {"bytes_out", st.bytes_out}};
+  }
+  return {{"hokuyos", lidars},
+          {"truck",
            {{"x_m", s.truck.x_m},
             {"y_m", s.truck.y_m},
             {"yaw_deg", s.truck.yaw_rad * kRadToDeg},

@@ -1,8 +1,10 @@
 #pragma once
 // The simulated devices of a configuration (URLs "sim:NAME"), as they would exist outside the
 // daemon: the truck's drive-by-wire gateway and model on the other end of an in-process fake CAN
-// bus, stepped by their own fixed-rate thread. The daemon talks to them only through the HAL
-// endpoint vehicle_bus(), exactly as it talks to a real truck over SocketCAN.
+// bus, stepped by their own fixed-rate thread, and a simulated Hokuyo per "sim:" LIDAR, serving
+// SCIP 2.0 on a loopback TCP port and scanning the scenario's scene from where the simulated
+// truck's carriage is. The daemon talks to them only through the HAL: vehicle_bus(), and the
+// real TCP transport to lidar_url(name), exactly as to a real truck and real sensors.
 #include <memory>
 #include <nlohmann/json.hpp>
 
@@ -12,6 +14,11 @@
 #include "core/triple_buffer.hpp"
 #include "hal/clock.hpp"
 #include "hal/fake/fake_can_bus.hpp"
+#include "sim/lidar_model.hpp"
+#include "sim/ray_caster.hpp"
+#include "sim/scenario.hpp"
+#include "sim/scene.hpp"
+#include "sim/sim_hokuyo_server.hpp"
 #include "sim/sim_truck.hpp"
 
 namespace forklift::app {
@@ -31,6 +38,8 @@ class SimWorld {
 
   // The daemon's endpoint on the fake vehicle bus.
   hal::CanBus& vehicle_bus() { return *daemon_endpoint_; }
+  // tcp://127.0.0.1:PORT of the simulated Hokuyo `name` (tine, left, right); "" if none.
+  [[nodiscard]] std::string lidar_url(const std::string& name) const;
   core::EventLog& log() { return log_; }
 
   void start();
@@ -46,6 +55,15 @@ class SimWorld {
  private:
   void step(double now_s);
 
+  struct SimLidar {
+    std::string name;
+    sim::Mount mount;
+    std::unique_ptr<core::TripleBuffer<sim::CarriagePose>> pose;  // read by its server thread
+    std::unique_ptr<sim::LidarModel> model;
+    std::unique_ptr<sim::SimHokuyoServer> server;
+  };
+
+  sim::Scenario scenario_;  // first: the truck's start pose comes from it
   hal::MonotonicClock clock_;
   hal::FakeCanBus bus_;
   std::unique_ptr<hal::CanBus> daemon_endpoint_;
@@ -53,6 +71,9 @@ class SimWorld {
   sim::SimTruck truck_;
   core::EventLog log_;
   core::TripleBuffer<SimTruckSnapshot> snapshot_;
+  std::unique_ptr<sim::Scene> scene_;
+  std::unique_ptr<sim::RayCaster> caster_;
+  std::vector<SimLidar> lidars_;
   core::LoopExecutor executor_;
   vehicle::Mode last_mode_ = vehicle::Mode::kReady;
   bool started_ = false;

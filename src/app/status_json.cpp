@@ -12,16 +12,17 @@ namespace {
 constexpr double kRadToDeg = 180.0 / M_PI;
 
 nlohmann::json summary(const core::StatSummary& s) {
-  return {{"p50", s.p50}, {"p99", s.p99}, {"max", s.max},
-          {"min", s.min}, {"mean", s.mean}, {"stddev", s.stddev}, {"count", s.count}};
+  return {{"p50", s.p50},   {"p99", s.p99},       {"max", s.max},    {"min", s.min},
+          {"mean", s.mean}, {"stddev", s.stddev}, {"count", s.count}};
 }
 
 nlohmann::json histogram(const std::array<std::uint64_t, core::LatencyHistogram::kBucketCount>& h) {
   nlohmann::json buckets = nlohmann::json::array();
   for (std::size_t i = 0; i < h.size(); ++i) {
     const double upper = core::LatencyHistogram::upper_bound_us(i);
-    buckets.push_back({{"le_us", std::isfinite(upper) ? nlohmann::json(upper) : nlohmann::json("inf")},
-                       {"count", h[i]}});
+    buckets.push_back(
+        {{"le_us", std::isfinite(upper) ? nlohmann::json(upper) : nlohmann::json("inf")},
+         {"count", h[i]}});
   }
   return buckets;
 }
@@ -54,9 +55,12 @@ nlohmann::json status_to_json(const StatusContext& ctx, const LoopStatus& st,
   loop.erase("wake_lateness_histogram");
   loop.erase("exec_histogram");
   loop["rate_hz"] = ctx.config.loop.rate_hz;
-  loop["rt"] = {{"fifo_requested", ctx.rt.fifo_requested}, {"fifo_obtained", ctx.rt.fifo_obtained},
-                {"priority", ctx.rt.priority},           {"affinity_obtained", ctx.rt.affinity_obtained},
-                {"cpus", ctx.rt.cpus},                   {"memory_locked", ctx.rt.memory_locked},
+  loop["rt"] = {{"fifo_requested", ctx.rt.fifo_requested},
+                {"fifo_obtained", ctx.rt.fifo_obtained},
+                {"priority", ctx.rt.priority},
+                {"affinity_obtained", ctx.rt.affinity_obtained},
+                {"cpus", ctx.rt.cpus},
+                {"memory_locked", ctx.rt.memory_locked},
                 {"preempt_rt", ctx.rt.preempt_rt}};
 
   nlohmann::json out;
@@ -73,28 +77,27 @@ nlohmann::json status_to_json(const StatusContext& ctx, const LoopStatus& st,
                    {"mast_inhibited", st.mast_inhibited},
                    {"clamped_ticks", st.clamped},
                    {"late_cycles", st.late_cycles}};
-  out["vehicle"] = {
-      {"mode", vehicle::to_string(fb.system.mode)},
-      {"reason", vehicle::to_string(fb.system.reason)},
-      {"estop", fb.system.estop},
-      {"override_active", fb.system.override_active},
-      {"override_latched", fb.system.override_latched},
-      {"enabled", st.enable_sent},
-      {"speed_mps", fb.wheel.speed_mps},
-      {"encoder_ticks", fb.wheel.encoder_ticks},
-      {"steer_deg", fb.steering.angle_rad * kRadToDeg},
-      {"steer_cmd_deg", fb.steering.commanded_angle_rad * kRadToDeg},
-      {"yaw_rate_radps", fb.yaw.yaw_rate_radps},
-      {"mast_height_m", fb.mast.height_m},
-      {"mast_tilt_deg", fb.mast.tilt_angle_rad * kRadToDeg},
-      {"lift_mps", fb.mast.lift_velocity_mps},
-      {"last_command_age_s", fb.system.last_command_age_s},
-      {"feedback_age_s", fb.wheel_rx_s > 0.0 ? now - fb.wheel_rx_s : -1.0},
-      {"odometry",
-       {{"x_m", st.odometry.x_m},
-        {"y_m", st.odometry.y_m},
-        {"yaw_deg", st.odometry.yaw_rad * kRadToDeg},
-        {"distance_m", st.odometry_distance_m}}}};
+  out["vehicle"] = {{"mode", vehicle::to_string(fb.system.mode)},
+                    {"reason", vehicle::to_string(fb.system.reason)},
+                    {"estop", fb.system.estop},
+                    {"override_active", fb.system.override_active},
+                    {"override_latched", fb.system.override_latched},
+                    {"enabled", st.enable_sent},
+                    {"speed_mps", fb.wheel.speed_mps},
+                    {"encoder_ticks", fb.wheel.encoder_ticks},
+                    {"steer_deg", fb.steering.angle_rad * kRadToDeg},
+                    {"steer_cmd_deg", fb.steering.commanded_angle_rad * kRadToDeg},
+                    {"yaw_rate_radps", fb.yaw.yaw_rate_radps},
+                    {"mast_height_m", fb.mast.height_m},
+                    {"mast_tilt_deg", fb.mast.tilt_angle_rad * kRadToDeg},
+                    {"lift_mps", fb.mast.lift_velocity_mps},
+                    {"last_command_age_s", fb.system.last_command_age_s},
+                    {"feedback_age_s", fb.wheel_rx_s > 0.0 ? now - fb.wheel_rx_s : -1.0},
+                    {"odometry",
+                     {{"x_m", st.odometry.x_m},
+                      {"y_m", st.odometry.y_m},
+                      {"yaw_deg", st.odometry.yaw_rad * kRadToDeg},
+                      {"distance_m", st.odometry_distance_m}}}};
   out["command"] = {{"jog_remaining_s", st.jog_remaining_s},
                     {"speed_mps", st.setpoint.motion ? st.setpoint.speed_mps : 0.0},
                     {"steer_deg", st.setpoint.steer_rad * kRadToDeg},
@@ -119,6 +122,18 @@ nlohmann::json status_to_json(const StatusContext& ctx, const LoopStatus& st,
                                    {"lost_frames", h.lost_frames},
                                    {"foreign_commands", h.foreign_commands},
                                    {"tx_failed", h.tx_failed}};
+  nlohmann::json lidars = ctx.lidars.status_json();
+  std::size_t index = 0;
+  for (const LidarSection& l : ctx.config.lidars) {
+    if (index >= kMaxLidars || !lidars.contains(l.name)) break;
+    const LidarLoopState& ls = st.lidars[index++];
+    lidars[l.name]["scan_rate_hz"] = ls.rate_hz;
+    lidars[l.name]["scans_taken"] = ls.scans;
+    lidars[l.name]["points"] = ls.points;
+    lidars[l.name]["valid_points"] = ls.valid_points;
+    lidars[l.name]["scan_age_s"] = ls.scans > 0 ? now - ls.last_arrival_s : -1.0;
+  }
+  out["devices"]["lidars"] = lidars;
   if (ctx.devices.sim) out["sim"] = ctx.devices.sim->status_json();
   return out;
 }

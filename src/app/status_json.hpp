@@ -5,6 +5,7 @@
 #include "app/config.hpp"
 #include "app/control_loop.hpp"
 #include "app/device_factory.hpp"
+#include "app/lidar_set.hpp"
 #include "core/loop_stats.hpp"
 #include "core/rt_setup.hpp"
 
@@ -13,6 +14,7 @@ namespace forklift::app {
 struct StatusContext {
   const Config& config;
   Devices& devices;
+  LidarSet& lidars;
   const core::RtReport& rt;
   double started_s;
 };

@@ -61,6 +61,9 @@ class DaemonProcess : public ::testing::Test {
     std::string text = slurp(fs::path(FORKLIFT_SOURCE_DIR) / "config" / "sim.toml");
     const std::string from = "socket = \"auto\"";
     text.replace(text.find(from), from.size(), "socket = \"" + socket_ + "\"");
+    const std::string scenario = "scenario = \"scenarios/";
+    text.replace(text.find(scenario), scenario.size(),
+                 "scenario = \"" + std::string(FORKLIFT_SOURCE_DIR) + "/config/scenarios/");
     const fs::path path = dir_ / "sim.toml";
     std::ofstream(path) << text;
     return path;
@@ -190,6 +193,33 @@ TEST_F(DaemonProcess, RunForWritesEveryStatisticsField) {
   EXPECT_GE(cycles + s["skipped_cycles"].get<std::uint64_t>(), 200U);
   EXPECT_LT(cycles, 2000U);
   EXPECT_NE(r.out.find("loop heap allocations"), std::string::npos);  // printed at exit
+}
+
+// sim.toml's three simulated Hokuyos, read by the real driver over loopback TCP.
+TEST_F(DaemonProcess, ReadsThreeSimulatedLidarsOverTcp) {
+  start_daemon(sim_config(), "20s");
+  const json s = wait_for(
+      [](const json& st) {
+        for (const char* name : {"tine", "left", "right"}) {
+          const json& l = st["devices"]["lidars"][name];
+          if (l["state"] != "streaming" || l["scans_taken"].get<int>() < 20) return false;
+        }
+        return true;
+      },
+      8.0);
+  for (const char* name : {"tine", "left", "right"}) {
+    const json& l = s["devices"]["lidars"][name];
+    EXPECT_EQ(l["state"], "streaming") << name;
+    EXPECT_EQ(l["url"].get<std::string>().rfind("tcp://127.0.0.1:", 0), 0U) << name;
+    EXPECT_EQ(l["points"], 1081) << name;
+    EXPECT_GT(l["valid_points"].get<int>(), 100) << name;  // the ground, the pallet
+    EXPECT_GE(l["scans_taken"].get<int>(), 20) << name;
+    EXPECT_EQ(l["errors"]["checksum"], 0) << name;
+    EXPECT_GE(l["clock"]["syncs"].get<int>(), 1) << name;
+    EXPECT_EQ(s["sim"]["hokuyos"][name]["connections"], 1) << name;
+  }
+  const ProcessResult text = ctl("status");
+  EXPECT_NE(text.out.find("lidar     tine  tcp://127.0.0.1:"), std::string::npos) << text.out;
 }
 
 TEST_F(DaemonProcess, JogMovesTheSimulatedTruck) {

@@ -24,13 +24,15 @@ std::string status_text(const nlohmann::json& s) {
   const auto& wl = l.value("wake_lateness_us", nlohmann::json::object());
   const auto& ex = l.value("exec_us", nlohmann::json::object());
   out += fmt::format(
-      "loop      {:.0f} Hz  cycles {:.0f}  overruns {:.0f}  skipped {:.0f}  loop allocations {:.0f}\n",
+      "loop      {:.0f} Hz  cycles {:.0f}  overruns {:.0f}  skipped {:.0f}  loop allocations "
+      "{:.0f}\n",
       num(l, "rate_hz"), num(l, "cycles"), num(l, "overruns"), num(l, "skipped_cycles"),
       num(l, "loop_heap_allocations"));
-  out += fmt::format("          wake lateness p50 {:.0f} p99 {:.0f} max {:.0f} us   exec p50 {:.0f} "
-                     "p99 {:.0f} max {:.0f} us\n",
-                     num(wl, "p50"), num(wl, "p99"), num(wl, "max"), num(ex, "p50"), num(ex, "p99"),
-                     num(ex, "max"));
+  out += fmt::format(
+      "          wake lateness p50 {:.0f} p99 {:.0f} max {:.0f} us   exec p50 {:.0f} "
+      "p99 {:.0f} max {:.0f} us\n",
+      num(wl, "p50"), num(wl, "p99"), num(wl, "max"), num(ex, "p50"), num(ex, "p99"),
+      num(ex, "max"));
   const auto& sf = s.value("safety", nlohmann::json::object());
   out += fmt::format("safety    {}  reason: {}  relay {}  beacon {}  mast inhibited {}\n",
                      str(sf, "state"), str(sf, "reason"), sf.value("relay_enable", false),
@@ -38,20 +40,36 @@ std::string status_text(const nlohmann::json& s) {
   out += fmt::format("truck     mode {}  reason {}  enabled {}  e-stop {}  override {}\n",
                      str(v, "mode"), str(v, "reason"), v.value("enabled", false),
                      v.value("estop", false), v.value("override_active", false));
-  out += fmt::format("          speed {:+.3f} m/s  steer {:+.1f} deg  yaw rate {:+.3f} rad/s  "
-                     "feedback age {:.3f} s\n",
-                     num(v, "speed_mps"), num(v, "steer_deg"), num(v, "yaw_rate_radps"),
-                     num(v, "feedback_age_s"));
+  out += fmt::format(
+      "          speed {:+.3f} m/s  steer {:+.1f} deg  yaw rate {:+.3f} rad/s  "
+      "feedback age {:.3f} s\n",
+      num(v, "speed_mps"), num(v, "steer_deg"), num(v, "yaw_rate_radps"), num(v, "feedback_age_s"));
   out += fmt::format("          mast {:.3f} m  tilt {:+.1f} deg\n", num(v, "mast_height_m"),
                      num(v, "mast_tilt_deg"));
   const auto& o = v.value("odometry", nlohmann::json::object());
   out += fmt::format("odometry  x {:+.3f} m  y {:+.3f} m  yaw {:+.1f} deg  travelled {:.3f} m\n",
                      num(o, "x_m"), num(o, "y_m"), num(o, "yaw_deg"), num(o, "distance_m"));
-  out += fmt::format("command   jog {:.1f} s left  speed {:+.2f} m/s  steer {:+.1f} deg  lift "
-                     "{:+.2f} m/s  tilt {:+.1f} deg\n",
-                     num(c, "jog_remaining_s"), num(c, "speed_mps"), num(c, "steer_deg"),
-                     num(c, "lift_mps"), num(c, "tilt_deg"));
-  const nlohmann::json devices = s.value("devices", nlohmann::json::object());
+  out += fmt::format(
+      "command   jog {:.1f} s left  speed {:+.2f} m/s  steer {:+.1f} deg  lift "
+      "{:+.2f} m/s  tilt {:+.1f} deg\n",
+      num(c, "jog_remaining_s"), num(c, "speed_mps"), num(c, "steer_deg"), num(c, "lift_mps"),
+      num(c, "tilt_deg"));
+  nlohmann::json devices = s.value("devices", nlohmann::json::object());
+  const nlohmann::json lidars = devices.value("lidars", nlohmann::json::object());
+  devices.erase("lidars");
+  for (const auto& [name, lidar] : lidars.items()) {
+    const auto& err = lidar.value("errors", nlohmann::json::object());
+    const auto& clk = lidar.value("clock", nlohmann::json::object());
+    out += fmt::format(
+        "lidar     {:<5} {} {}{}  {:.1f} Hz  scans {:.0f}  points {:.0f}/{:.0f}  errors: checksum "
+        "{:.0f} malformed {:.0f} dropped {:.0f} timeouts {:.0f} reconnects {:.0f}  clock offset "
+        "{:.1f} ms drift {:+.1f} ppm\n",
+        name, str(lidar, "url"), str(lidar, "state"),
+        lidar.value("stalled", false) ? " STALLED" : "", num(lidar, "scan_rate_hz"),
+        num(lidar, "scans"), num(lidar, "valid_points"), num(lidar, "points"), num(err, "checksum"),
+        num(err, "malformed"), num(err, "dropped"), num(err, "timeouts"), num(err, "reconnects"),
+        num(clk, "offset_ms"), num(clk, "drift_ppm"));
+  }
   for (const auto& [name, dev] : devices.items()) {
     out += fmt::format(
         "device    {} ({}): tx {:.0f} rx {:.0f} accepted {:.0f}  rejected: crc {:.0f} counter "
@@ -63,10 +81,11 @@ std::string status_text(const nlohmann::json& s) {
   }
   if (s.contains("sim") && s["sim"].contains("truck")) {
     const auto& t = s["sim"]["truck"];
-    out += fmt::format("sim truck x {:+.3f} m  y {:+.3f} m  yaw {:+.1f} deg  speed {:+.3f} m/s  "
-                       "mode {}  reason {}\n",
-                       num(t, "x_m"), num(t, "y_m"), num(t, "yaw_deg"), num(t, "speed_mps"),
-                       str(t, "mode"), str(t, "reason"));
+    out += fmt::format(
+        "sim truck x {:+.3f} m  y {:+.3f} m  yaw {:+.1f} deg  speed {:+.3f} m/s  "
+        "mode {}  reason {}\n",
+        num(t, "x_m"), num(t, "y_m"), num(t, "yaw_deg"), num(t, "speed_mps"), str(t, "mode"),
+        str(t, "reason"));
   }
   return out;
 }

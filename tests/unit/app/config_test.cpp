@@ -118,6 +118,34 @@ TEST(Config, ValuesOutOfRange) {
             "test.toml:3:22: error: 'vehicle.feedback_timeout_s' must be > 0");
 }
 
+TEST(Config, LidarsAndScenario) {
+  const Config c = parse_config(R"([vehicle]
+can = "sim:truck"
+[sim]
+scenario = "scenarios/x.toml"
+[lidar.tine]
+url = "tcp://192.168.0.10:10940"
+intensity = true
+[lidar.left]
+url = "sim:left"
+)",
+                                "/etc/forkliftd/f.toml");
+  ASSERT_EQ(c.lidars.size(), 2U);
+  EXPECT_EQ(c.lidars[0].name, "tine");
+  EXPECT_EQ(c.lidars[0].url, "tcp://192.168.0.10:10940");
+  EXPECT_TRUE(c.lidars[0].intensity);
+  EXPECT_EQ(c.lidars[1].name, "left");
+  EXPECT_FALSE(c.lidars[1].intensity);
+  EXPECT_EQ(c.sim.scenario, "/etc/forkliftd/scenarios/x.toml");  // relative to the file
+  EXPECT_EQ(error_of("[vehicle]\ncan = \"sim:truck\"\n[lidar.top]\nurl = \"sim:top\"\n"),
+            "test.toml:3:8: error: unknown key 'lidar.top'");
+  EXPECT_EQ(error_of("[vehicle]\ncan = \"sim:truck\"\n[lidar.tine]\nurl = \"sim:left\"\n"),
+            "test.toml:4:7: error: 'lidar.tine.url' = \"sim:left\": expected tcp://HOST:PORT, "
+            "serial:///dev/ttyACMn, usb://SERIAL or \"sim:tine\"");
+  EXPECT_EQ(error_of("[vehicle]\ncan = \"sim:truck\"\n[lidar.tine]\nintensity = true\n"),
+            "test.toml:3:1: error: missing required key 'lidar.tine.url'");
+}
+
 TEST(Config, MissingFile) {
   try {
     (void)load_config("/nonexistent/forkliftd.toml");

@@ -1,0 +1,96 @@
+#include "app/lidar_set.hpp"
+
+#include <stdexcept>
+
+#include "app/sim_world.hpp"
+#include "hokuyo/sensor_url.hpp"
+#include "hokuyo/transport.hpp"
+
+namespace forklift::app {
+
+LidarSet::LidarSet(const Config& config, SimWorld* sim) {
+  for (const LidarSection& l : config.lidars) {
+    if (sensors_.size() == kMaxLidars) break;
+    Sensor s;
+    s.name = l.name;
+    s.url = l.url;
+    if (l.url.rfind("sim:", 0) == 0) {
+      if (sim == nullptr) throw std::logic_error("sim: LIDAR without a simulated world");
+      s.url = sim->lidar_url(l.name);
+    }
+    auto url = hokuyo::parse_sensor_url(s.url);
+    if (!url.ok()) {
+      throw std::runtime_error("lidar." + l.name + ": " + s.url + ": " + url.error().what);
+    }
+    hokuyo::SessionConfig session;
+    session.sensor_id = static_cast<std::uint32_t>(sensors_.size());
+    session.mode = l.intensity ? hokuyo::ScanMode::kRangeIntensity : hokuyo::ScanMode::kRange;
+    s.pool = std::make_unique<hokuyo::ScanPool<8>>();
+    s.session = std::make_unique<hokuyo::Session>(
+        session, hokuyo::make_stream_factory(*url, hokuyo::TransportOptions{}), *s.pool);
+    s.thread = std::make_unique<hokuyo::SensorThread>(*s.session, clock_);
+    state_[sensors_.size()].configured = true;
+    sensors_.push_back(std::move(s));
+  }
+}
+
+LidarSet::~LidarSet() {
+  stop();
+}
+
+void LidarSet::start() {
+  for (Sensor& s : sensors_) s.thread->start();
+}
+
+void LidarSet::stop() {
+  for (Sensor& s : sensors_) s.thread->stop();
+}
+
+void LidarSet::poll(double now_s) {
+  for (std::size_t i = 0; i < sensors_.size(); ++i) {
+    LidarLoopState& st = state_[i];
+    while (const hokuyo::Scan* scan = sensors_[i].pool->front()) {
+      if (st.scans > 0 && scan->stamp_s > st.last_stamp_s) {
+        const double rate = 1.0 / (scan->stamp_s - st.last_stamp_s);
+        st.rate_hz = st.rate_hz == 0.0 ? rate : 0.9 * st.rate_hz + 0.1 * rate;
+      }
+      st.last_stamp_s = scan->stamp_s;
+      st.last_arrival_s = now_s;
+      st.points = scan->count;
+      std::uint16_t valid = 0;
+      for (std::size_t k = 0; k < scan->count; ++k) {
+        if (scan->valid(k)) ++valid;
+      }
+      st.valid_points = valid;
+      ++st.scans;
+      sensors_[i].pool->release();
+    }
+  }
+}
+
+nlohmann::json LidarSet::status_json() {
+  nlohmann::json out = nlohmann::json::object();
+  for (Sensor& s : sensors_) {
+    const hokuyo::SessionStatus& st = s.thread->status();
+    out[s.name] = {{"url", s.url},
+                   {"state", hokuyo::to_string(st.state)},
+                   {"connected", st.connected},
+                   {"stalled", st.stalled},
+                   {"scans", st.scans_published},
+                   {"errors",
+                    {{"checksum", st.errors.checksum},
+                     {"malformed", st.errors.malformed},
+                     {"dropped", st.errors.dropped},
+                     {"resyncs", st.errors.resyncs},
+                     {"timeouts", st.errors.timeouts},
+                     {"reconnects", st.errors.reconnects},
+                     {"status_errors", st.errors.status_errors}}},
+                   {"clock",
+                    {{"offset_ms", st.clock.offset_ms},
+                     {"drift_ppm", st.clock.drift_ppm()},
+                     {"syncs", st.syncs}}}};
+  }
+  return out;
+}
+
+}  // namespace forklift::app

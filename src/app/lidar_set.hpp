@@ -1,0 +1,69 @@
+#pragma once
+// The configured Hokuyos as the daemon runs them: one driver Session per sensor on its own I/O
+// thread (hokuyo::SensorThread), scans handed to the loop through the session's ScanPool. The
+// loop thread drains the pools every cycle (poll), which is where perception will take them; the
+// command-server thread reads each session's status (status_json).
+#include <array>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "app/config.hpp"
+#include "hal/clock.hpp"
+#include "hokuyo/scan_pool.hpp"
+#include "hokuyo/sensor_thread.hpp"
+#include "hokuyo/session.hpp"
+
+namespace forklift::app {
+
+class SimWorld;
+
+inline constexpr std::size_t kMaxLidars = 3;
+
+// What the loop knows of one sensor (plain data, copied into the loop's status).
+struct LidarLoopState {
+  bool configured = false;
+  double last_stamp_s = 0.0;    // capture time of step 0 of the newest scan (sensor clock, synced)
+  double last_arrival_s = 0.0;  // loop time the newest scan was taken from the pool
+  std::uint64_t scans = 0;
+  std::uint16_t points = 0;        // steps of the newest scan
+  std::uint16_t valid_points = 0;  // steps with a range
+  double rate_hz = 0.0;            // smoothed scan rate
+};
+
+class LidarSet {
+ public:
+  // Resolves "sim:NAME" through `sim` (which must then exist and outlive the set). Throws
+  // std::runtime_error on a URL the driver does not accept.
+  LidarSet(const Config& config, SimWorld* sim);
+  ~LidarSet();
+  LidarSet(const LidarSet&) = delete;
+  LidarSet& operator=(const LidarSet&) = delete;
+
+  void start();
+  void stop();
+
+  // Loop thread: takes every scan waiting in each pool. Allocation-free.
+  void poll(double now_s);
+  [[nodiscard]] const std::array<LidarLoopState, kMaxLidars>& loop_state() const { return state_; }
+  [[nodiscard]] std::size_t size() const { return sensors_.size(); }
+
+  // Command-server thread only: each sensor's session status.
+  nlohmann::json status_json();
+
+ private:
+  struct Sensor {
+    std::string name;
+    std::string url;
+    std::unique_ptr<hokuyo::ScanPool<8>> pool;
+    std::unique_ptr<hokuyo::Session> session;
+    std::unique_ptr<hokuyo::SensorThread> thread;
+  };
+
+  hal::MonotonicClock clock_;
+  std::vector<Sensor> sensors_;
+  std::array<LidarLoopState, kMaxLidars> state_{};
+};
+
+}  // namespace forklift::app
