@@ -438,6 +438,12 @@ TEST_F(SupervisorTest, BurstOfLateCyclesStops) {
   }
   EXPECT_EQ(sup_.state(), State::kNormal);  // 4 late cycles in a window: tolerated
   run(1.0);                                 // they age out of the window
+  EXPECT_EQ(sup_.state(), State::kNormal);
+  in_.cycle_late = true;
+  tick();  // one more, alone in the window
+  in_.cycle_late = false;
+  EXPECT_EQ(sup_.state(), State::kNormal);
+  run(1.0);
   for (std::uint32_t i = 0; i < timeouts_.late_cycles_limit; ++i) {
     in_.cycle_late = true;
     tick();
@@ -445,6 +451,117 @@ TEST_F(SupervisorTest, BurstOfLateCyclesStops) {
   in_.cycle_late = false;
   EXPECT_EQ(sup_.state(), State::kStopping);
   EXPECT_EQ(sup_.reason(), Reason::kLoopOverruns);
+}
+
+TEST(SupervisorLateWindow, TheWindowIsTheLastNCycles) {
+  Timeouts t;
+  t.late_cycles_window = 2;
+  t.late_cycles_limit = 2;
+  Supervisor sup(Limits{}, t);
+  vehicle::VehicleFeedback fb{};
+  fb.system.mode = Mode::kReady;
+  Inputs in{};
+  in.feedback = &fb;
+  Request req{};
+  double now = 0.0;
+  const auto tick = [&](bool late) {
+    now += kDt;
+    fb.wheel_rx_s = fb.system_rx_s = in.now_s = now;
+    in.cycle_late = late;
+    return sup.step(in, req).state;
+  };
+  EXPECT_EQ(tick(false), State::kNormal);
+  EXPECT_EQ(tick(true), State::kNormal);
+  EXPECT_EQ(tick(false), State::kNormal);
+  EXPECT_EQ(tick(true), State::kNormal);  // late, on time, late: one late in the last two
+  EXPECT_NE(tick(true), State::kNormal);  // two in the last two
+}
+
+TEST(SupervisorLateWindow, AZeroWindowMeansOneCycle) {
+  Timeouts t;
+  t.late_cycles_window = 0;
+  t.late_cycles_limit = 1;
+  Supervisor sup(Limits{}, t);
+  vehicle::VehicleFeedback fb{};
+  fb.system.mode = Mode::kReady;
+  Inputs in{};
+  in.feedback = &fb;
+  in.now_s = fb.wheel_rx_s = fb.system_rx_s = 1.0;
+  EXPECT_EQ(sup.step(in, Request{}).state, State::kNormal);
+  in.now_s = fb.wheel_rx_s = fb.system_rx_s = 1.01;
+  in.cycle_late = true;
+  EXPECT_EQ(sup.step(in, Request{}).reason, Reason::kLoopOverruns);
+}
+
+// Exact binary times: an input exactly `timeout` old is still fresh; older is stale.
+TEST(SupervisorFreshness, BoundariesAreExact) {
+  Timeouts t;
+  t.lidar_s = 0.25;
+  t.feedback_s = 0.25;
+  t.system_state_s = 0.5;
+  const auto state_at = [&](double lidar_last, double now) {
+    Supervisor sup(Limits{}, t);
+    vehicle::VehicleFeedback fb{};
+    fb.system.mode = Mode::kReady;
+    Inputs in{};
+    in.feedback = &fb;
+    in.lidars[0].required = true;
+    in.lidars[0].last_s = lidar_last;
+    fb.wheel_rx_s = fb.system_rx_s = in.now_s = now;
+    return sup.step(in, Request{}).reason;
+  };
+  EXPECT_EQ(state_at(0.75, 1.0), Reason::kNone);      // 0.25 old: fresh
+  EXPECT_EQ(state_at(0.5, 1.0), Reason::kLidarLost);  // 0.5 old: stale
+  EXPECT_EQ(state_at(0.0, 0.125), Reason::kNone);     // received at t = 0 is received
+  EXPECT_EQ(state_at(0.5, 0.625), Reason::kNone);
+  EXPECT_EQ(state_at(-1.0, 0.625), Reason::kLidarLost);  // never received
+  const auto feedback_at = [&](double wheel_age, double state_age) {
+    Supervisor sup(Limits{}, t);
+    vehicle::VehicleFeedback fb{};
+    fb.system.mode = Mode::kReady;
+    Inputs in{};
+    in.feedback = &fb;
+    fb.wheel_rx_s = fb.system_rx_s = in.now_s = 4.0;
+    sup.step(in, Request{});
+    in.now_s = 8.0;
+    fb.wheel_rx_s = 8.0 - wheel_age;
+    fb.system_rx_s = 8.0 - state_age;
+    return sup.step(in, Request{}).reason;
+  };
+  EXPECT_EQ(feedback_at(0.25, 0.5), Reason::kNone);  // both exactly at their limits
+  EXPECT_EQ(feedback_at(0.5, 0.5), Reason::kFeedbackLost);
+  EXPECT_EQ(feedback_at(0.25, 1.0), Reason::kFeedbackLost);
+}
+
+TEST_F(SupervisorTest, PeopleCutTheSpeedAtOnce) {
+  for (int which = 0; which < 2; ++which) {
+    Supervisor sup(limits_, timeouts_);
+    vehicle::VehicleFeedback fb{};
+    fb.system.mode = Mode::kReady;
+    Inputs in{};
+    in.feedback = &fb;
+    Request req{};
+    req.engage = true;
+    req.motion = true;
+    req.speed_mps = 1.0;
+    double now = 0.0;
+    Output out;
+    for (int i = 0; i < 300; ++i) {
+      now += kDt;
+      fb.wheel_rx_s = fb.system_rx_s = in.now_s = now;
+      out = sup.step(in, req);
+      if (out.commands.heartbeat.enable) fb.system.mode = Mode::kActive;
+      fb.wheel.speed_mps = out.commands.drive.speed_mps;
+    }
+    ASSERT_NEAR(out.commands.drive.speed_mps, 1.0, 1e-9);
+    if (which == 0) fb.system.estop = true;
+    if (which == 1) fb.system.override_active = true;
+    now += kDt;
+    fb.wheel_rx_s = fb.system_rx_s = in.now_s = now;
+    out = sup.step(in, req);
+    EXPECT_EQ(out.commands.drive.speed_mps, 0.0) << which;
+    EXPECT_EQ(out.commands.drive.brake_ratio, 1.0) << which;
+  }
 }
 
 TEST_F(SupervisorTest, ShutdownStopsTheTruck) {
