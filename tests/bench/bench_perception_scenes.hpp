@@ -12,14 +12,16 @@
 namespace forklift::bench {
 
 inline sim::Scenario bench_scenario(double pallet_x, double pallet_y, double yaw_deg, bool truck) {
-  std::string text = "[pallet]\ntype = \"epal\"\nx = " + std::to_string(pallet_x) +
-                     "\ny = " + std::to_string(pallet_y) +
-                     "\nyaw_deg = " + std::to_string(yaw_deg) +
-                     "\non = \"ground\"\n[noise]\nrange_sigma_m = 0.01\ndropout = 0.005\n"
-                     "mixed_pixels = true\nseed = 3\n";
+  // With a truck, the pallet stands on its bed 0.2 m in from the edge at pallet_x.
+  std::string text =
+      "[pallet]\ntype = \"epal\"\nx = " + std::to_string(truck ? pallet_x + 0.2 : pallet_x) +
+      "\ny = " + std::to_string(pallet_y) + "\nyaw_deg = " + std::to_string(yaw_deg) +
+      (truck ? "\non = \"truck\"" : "\non = \"ground\"") +
+      "\n[noise]\nrange_sigma_m = 0.01\ndropout = 0.005\n"
+      "mixed_pixels = true\nseed = 3\n";
   if (truck) {
-    text += "[truck]\nbed_height = 1.25\nx = " + std::to_string(pallet_x + 3.0) + "\ny = 0.0\n";
-    text += "[[clutter]]\nx = 9.0\ny = 0.0\nlength = 0.3\nwidth = 8.0\nheight = 2.5\n";
+    text += "[truck]\nbed_height = 1.25\nx = " + std::to_string(pallet_x) + "\ny = 0.0\n";
+    text += "[[clutter]]\nx = 14.0\ny = 0.0\nlength = 0.3\nwidth = 8.0\nheight = 2.5\n";
   } else {
     text += "[[clutter]]\nx = " + std::to_string(pallet_x + 3.0) +
             "\ny = 0.0\nlength = 0.3\nwidth = 8.0\nheight = 2.5\n";
