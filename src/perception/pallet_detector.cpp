@@ -344,6 +344,21 @@ std::span<const PalletDetection> PalletDetector::detect_all_points(const PointSe
         merged = true;
         break;
       }
+      // Structure inside a pallet (stringer notches, block rows seen through the slots) can look
+      // like a face behind the real one: a "face" within the footprint of a nearer one is the
+      // same pallet, and the nearer face is the one the tines enter.
+      const PalletDetection& front =
+          std::hypot(det.x_m, det.y_m) < std::hypot(other.x_m, other.y_m) ? det : other;
+      const PalletDetection& back = &front == &det ? other : det;
+      const Vec2 n{std::cos(front.yaw_rad), std::sin(front.yaw_rad)};
+      const Vec2 e{back.x_m - front.x_m, back.y_m - front.y_m};
+      const double depth = n.dot(e);
+      const double lateral = std::abs(n.x() * e.y() - n.y() * e.x());
+      if (depth > 0.0 && depth < config_.max_pallet_depth_m && lateral < 0.5 * front.width_m) {
+        if (&front == &det) other = det;
+        merged = true;
+        break;
+      }
     }
     if (!merged && found_count_ < found_.size()) found_[found_count_++] = det;
   }

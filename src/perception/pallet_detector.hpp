@@ -51,6 +51,7 @@ struct PalletDetectorConfig {
   double search_stride_m = 0.20;
   double search_max_range_m = 10.0;
   double merge_distance_m = 0.40;
+  double max_pallet_depth_m = 1.30;  // a face this far behind a nearer one is inside it
 };
 
 struct SlotEstimate {
