@@ -2,8 +2,9 @@
 // The mast/load sensor module's registers and their meaning. One block of consecutive registers is
 // read per poll (one request, one consistent snapshot); the offsets say where each value sits in
 // it. Units are fixed by the module: lift height in mm (unsigned), tilt in 0.01 deg (signed,
-// positive = mast tilted back towards the truck), hydraulic pressure of the lift cylinder in
-// `pressure_bar_per_count` bar (0.1 bar on the reference module), and a status word.
+// positive = mast top forward, tine tips down, as everywhere in the project), hydraulic pressure of
+// the lift cylinder in `pressure_bar_per_count` bar (0.1 bar on the reference module), and a status
+// word.
 //
 // The load mass comes from the lift cylinder pressure: the cylinder carries the load plus the
 // carriage and forks (the tare pressure), and on a chain mast the chain's 2:1 pulley doubles the

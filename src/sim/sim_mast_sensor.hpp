@@ -25,6 +25,7 @@
 #include "hal/linux/unique_fd.hpp"
 #include "hal/result.hpp"
 #include "mast_sensor/register_map.hpp"
+#include "sim/forklift_model.hpp"
 
 namespace forklift::sim {
 
@@ -42,6 +43,12 @@ struct SimMastSensorConfig {
 };
 
 using MastValuesSource = std::function<mast_sensor::MastValues()>;
+
+// What the module measures on the simulated truck: its mast height and tilt (same conventions),
+// the load on the forks, all status bits good.
+inline mast_sensor::MastValues mast_values_from(const ForkliftState& state, double load_kg) {
+  return {state.mast_height_m, state.tilt_rad, load_kg, mast_sensor::kStatusAllGood};
+}
 
 struct SimMastSensorStats {
   std::uint64_t requests = 0;  // requests received for this unit

@@ -111,7 +111,8 @@ void add_sim_mast_sensor_commands(CLI::App& app, CommandRegistry& registry) {
       ->check(CLI::Range(1, 247))
       ->capture_default_str();
   cmd->add_option("--height", o->height_m, "lift height, m")->capture_default_str();
-  cmd->add_option("--tilt-deg", o->tilt_deg, "tilt, deg (positive = back)")->capture_default_str();
+  cmd->add_option("--tilt-deg", o->tilt_deg, "tilt, deg (positive = mast top forward)")
+      ->capture_default_str();
   cmd->add_option("--load-kg", o->load_kg, "load on the forks, kg")->capture_default_str();
   cmd->add_option("--status", o->status, "status word")
       ->check(CLI::Range(0, 65535))

@@ -12,7 +12,7 @@ namespace {
 TEST(MastRegisters, DecodesUnitsAndLoad) {
   const RegisterMap map;
   const LoadCalibration cal;  // 80 mm bore, 15 bar tare, 2:1 chain
-  // 1234 mm, -2.50 deg (tilted forward), 52.3 bar, all good.
+  // 1234 mm, -2.50 deg (tilted back), 52.3 bar, all good.
   const std::array<std::uint16_t, 4> regs{1234, static_cast<std::uint16_t>(-250), 523,
                                           kStatusAllGood};
   auto r = decode_mast_registers(regs, map, cal, 7.5);

@@ -103,6 +103,17 @@ void exercise_faults(SimMastSensorServer& server, hal::LibmodbusClient& client, 
   EXPECT_EQ(server.stats().ignored, 1u);
 }
 
+TEST(SimMastSensor, ValuesFromTheSimulatedTruck) {
+  ForkliftState state;
+  state.mast_height_m = 2.2;
+  state.tilt_rad = -0.05;
+  const MastValues v = mast_values_from(state, 640.0);
+  EXPECT_EQ(v.lift_height_m, 2.2);
+  EXPECT_EQ(v.tilt_rad, -0.05);
+  EXPECT_EQ(v.load_mass_kg, 640.0);
+  EXPECT_EQ(v.status_word, mast_sensor::kStatusAllGood);
+}
+
 TEST(SimMastSensor, TcpLoopback) {
   Mast mast;
   auto server = SimMastSensorServer::listen_tcp(
