@@ -56,9 +56,17 @@ class DaemonProcess : public ::testing::Test {
     fs::remove_all(dir_);
   }
 
-  // sim.toml with this test's own socket.
+  // sim.toml with this test's own socket, and the daemon's feedback timeouts relaxed to 0.5 s:
+  // these tests check the command path through real processes on a shared machine, where a
+  // 50 ms scheduling gap would latch the supervisor; its time bounds are tested on virtual time
+  // (tests/unit/safety, lockstep_test.cpp).
   fs::path sim_config() {
     std::string text = slurp(fs::path(FORKLIFT_SOURCE_DIR) / "config" / "sim.toml");
+    for (const std::string key : {"feedback_timeout_s = ", "state_timeout_s = "}) {
+      const std::size_t at = text.find("\n" + key);
+      const std::size_t end = text.find('\n', at + 1);
+      text.replace(at + 1, end - at - 1, key + "0.5");
+    }
     const std::string from = "socket = \"auto\"";
     text.replace(text.find(from), from.size(), "socket = \"" + socket_ + "\"");
     const std::string scenario = "scenario = \"scenarios/";
