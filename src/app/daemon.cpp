@@ -18,6 +18,7 @@
 #include "app/status_json.hpp"
 #include "app/watchdog_gate.hpp"
 #include "core/loop_executor.hpp"
+#include "hal/clock.hpp"
 #include "hal/linux/sd_notifier.hpp"
 
 namespace forklift::app {
@@ -47,12 +48,6 @@ ControlLoopParams loop_params(const Config& c) {
   p.safety_limits.stop_decel_mps2 = c.vehicle.stop_decel_mps2;
   p.shutdown_timeout_s = c.vehicle.shutdown_timeout_s;
   return p;
-}
-
-double monotonic_s() {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<double>(ts.tv_sec) + static_cast<double>(ts.tv_nsec) * 1e-9;
 }
 
 // Parses one bench command request into an operator command. Throws std::invalid_argument.
@@ -130,7 +125,8 @@ int Daemon::run(std::optional<double> run_for_s, const std::string& stats_json_p
   sigaddset(&signals, SIGPIPE);
   pthread_sigmask(SIG_BLOCK, &signals, nullptr);
 
-  const double started_s = monotonic_s();
+  const hal::MonotonicClock clock;
+  const double started_s = clock.now();
   Devices devices = build_devices(config_);
   core::EventLog loop_log;
   vehicle::VehicleLink link(*devices.vehicle_can);
@@ -207,7 +203,7 @@ int Daemon::run(std::optional<double> run_for_s, const std::string& stats_json_p
   for (;;) {
     timespec wait{0, 20'000'000};
     const int sig = sigtimedwait(&signals, nullptr, &wait);
-    const double now = monotonic_s();
+    const double now = clock.now();
     if ((sig == SIGINT || sig == SIGTERM) && !stopping) {
       spdlog::info("signal {}: stopping the truck", sig);
       stopping = true;

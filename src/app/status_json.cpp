@@ -1,9 +1,9 @@
 #include "app/status_json.hpp"
 
 #include <cmath>
-#include <ctime>
 
 #include "forklift_version.hpp"
+#include "hal/clock.hpp"
 
 namespace forklift::app {
 
@@ -27,12 +27,6 @@ nlohmann::json histogram(const std::array<std::uint64_t, core::LatencyHistogram:
   return buckets;
 }
 
-double monotonic_s() {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<double>(ts.tv_sec) + static_cast<double>(ts.tv_nsec) * 1e-9;
-}
-
 }  // namespace
 
 nlohmann::json loop_stats_to_json(const core::LoopStatsSnapshot& s) {
@@ -49,7 +43,7 @@ nlohmann::json loop_stats_to_json(const core::LoopStatsSnapshot& s) {
 
 nlohmann::json status_to_json(const StatusContext& ctx, const LoopStatus& st,
                               const core::LoopStatsSnapshot& stats) {
-  const double now = monotonic_s();
+  const double now = hal::MonotonicClock().now();
   const vehicle::VehicleFeedback& fb = st.feedback;
   nlohmann::json loop = loop_stats_to_json(stats);
   loop.erase("wake_lateness_histogram");

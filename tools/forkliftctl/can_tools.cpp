@@ -5,13 +5,14 @@
 
 #include <algorithm>
 #include <atomic>
-#include <cmath>
 #include <chrono>
+#include <cmath>
 #include <fstream>
 #include <iostream>
 #include <thread>
 
 #include "core/loop_executor.hpp"
+#include "hal/clock.hpp"
 #include "hal/linux/socketcan_bus.hpp"
 #include "sim/dbw_gateway.hpp"
 #include "sim/forklift_model.hpp"
@@ -24,7 +25,9 @@ namespace {
 
 std::atomic<bool> g_interrupted{false};
 
-void on_signal(int /*signal*/) { g_interrupted.store(true); }
+void on_signal(int /*signal*/) {
+  g_interrupted.store(true);
+}
 
 void install_signal_handlers() {
   struct sigaction action {};
@@ -44,19 +47,15 @@ std::unique_ptr<forklift::hal::SocketCanBus> open_bus(const std::string& iface) 
   return std::move(bus.value());
 }
 
-double monotonic_s() {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
-}
-
 }  // namespace
 
 int can_monitor(const std::string& iface, std::uint64_t max_frames, double max_seconds) {
   auto bus = open_bus(iface);
   install_signal_handlers();
-  const double start = monotonic_s();
+  const double start = forklift::hal::MonotonicClock().now();
   std::uint64_t frames = 0;
   while (!g_interrupted.load() && (max_frames == 0 || frames < max_frames) &&
-         (max_seconds <= 0.0 || monotonic_s() - start < max_seconds)) {
+         (max_seconds <= 0.0 || forklift::hal::MonotonicClock().now() - start < max_seconds)) {
     auto event = bus->receive();
     if (!event.ok()) {
       std::cerr << "forkliftctl: receive failed: " << event.error().what << '\n';
@@ -105,11 +104,12 @@ int can_check(const std::string& log_path) {
                              check.repeated_counter, check.counter_jumps);
     if (info.sender == forklift::vehicle::Node::kForkliftd && check.frames == 0) complete = false;
   }
-  std::cout << fmt::format("foreign frames {}, unparsed lines {}\n", result.foreign_frames, unparsed);
+  std::cout << fmt::format("foreign frames {}, unparsed lines {}\n", result.foreign_frames,
+                           unparsed);
   const bool clean = result.clean();
-  std::cout << (clean && complete ? "clean\n"
-                                  : (clean ? "incomplete: a command stream is missing\n"
-                                           : "NOT clean\n"));
+  std::cout << (clean && complete
+                    ? "clean\n"
+                    : (clean ? "incomplete: a command stream is missing\n" : "NOT clean\n"));
   return clean && complete ? 0 : 1;
 }
 
@@ -127,8 +127,9 @@ int sim_truck(const std::string& can_url, std::uint64_t seed, double max_seconds
   config.rate_hz = 200.0;
   forklift::core::LoopExecutor executor(config);
   (void)executor.start([&gateway](const forklift::core::Tick& tick) { gateway.step(tick.wake_s); });
-  const double start = monotonic_s();
-  while (!g_interrupted.load() && (max_seconds <= 0.0 || monotonic_s() - start < max_seconds)) {
+  const double start = forklift::hal::MonotonicClock().now();
+  while (!g_interrupted.load() &&
+         (max_seconds <= 0.0 || forklift::hal::MonotonicClock().now() - start < max_seconds)) {
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
   executor.request_stop();
