@@ -39,8 +39,8 @@ list(FILTER APP_SOURCES EXCLUDE REGEX ".*/main_forkliftd\\.cpp$")
 forklift_layer(forklift_app
   SOURCES ${APP_SOURCES}
   INCLUDE_DIRS ${CMAKE_CURRENT_SOURCE_DIR}
-  PUBLIC_LIBS forklift_control forklift_sim forklift_core forklift_hal forklift_hal_fake tomlplusplus::tomlplusplus
-              spdlog::spdlog fmt::fmt nlohmann_json::nlohmann_json)
+  PUBLIC_LIBS forklift_control forklift_sim forklift_estop forklift_mast_sensor forklift_core
+              forklift_hal forklift_hal_fake tomlplusplus::tomlplusplus spdlog::spdlog fmt::fmt nlohmann_json::nlohmann_json)
 
 add_executable(forkliftd app/main_forkliftd.cpp)
 target_link_libraries(forkliftd PRIVATE forklift_app CLI11::CLI11)

@@ -36,6 +36,8 @@ const EstopStatus& EstopInput::update(double now_s) {
   status_.pressed = debouncer_.step(status_.raw_pressed, now_s);
   status_.changed_at_s = debouncer_.changed_at_s();
   if (status_.pressed && !was_pressed) ++status_.presses;
+  // The start-up "pressed" is a default, not a reading, until a sample agrees or it changes.
+  if (status_.pressed == status_.raw_pressed) status_.known = true;
   return status_;
 }
 

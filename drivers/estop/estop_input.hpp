@@ -50,6 +50,7 @@ struct EstopConfig {
 
 struct EstopStatus {
   bool pressed = true;       // debounced, what the supervisor acts on
+  bool known = false;        // a sample has confirmed the state (false: the start-up default)
   bool raw_pressed = true;   // the last sample (a failed read is pressed)
   bool read_failed = false;  // the last read failed
   double sampled_at_s = 0.0;

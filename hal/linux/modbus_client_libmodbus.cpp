@@ -165,7 +165,7 @@ Result<ModbusUrl> parse_modbus_url(std::string_view text) {
   return url;
 }
 
-Result<std::unique_ptr<LibmodbusClient>> LibmodbusClient::connect(const ModbusUrl& url) {
+Result<std::unique_ptr<LibmodbusClient>> LibmodbusClient::make(const ModbusUrl& url) {
   modbus_t* ctx = nullptr;
   if (url.kind == ModbusUrl::Kind::kRtu) {
     ctx = modbus_new_rtu(url.path.c_str(), url.baud, url.parity, url.data_bits, url.stop_bits);
@@ -182,6 +182,20 @@ Result<std::unique_ptr<LibmodbusClient>> LibmodbusClient::connect(const ModbusUr
   // After a bad or late frame, flush what is left on the line before the next request, so one
   // stale response cannot be taken for the answer to the next request.
   modbus_set_error_recovery(ctx, MODBUS_ERROR_RECOVERY_PROTOCOL);
+  return client;
+}
+
+Result<std::unique_ptr<LibmodbusClient>> LibmodbusClient::create(const ModbusUrl& url) {
+  auto client = make(url);
+  if (client.ok()) client.value()->connected_ = false;
+  return client;
+}
+
+Result<std::unique_ptr<LibmodbusClient>> LibmodbusClient::connect(const ModbusUrl& url) {
+  auto made = make(url);
+  if (!made.ok()) return made.error();
+  std::unique_ptr<LibmodbusClient> client = std::move(made).value();
+  _modbus* ctx = client->ctx_;
   if (modbus_connect(ctx) != 0) {
     const int err = errno;
     return Error{err == ETIMEDOUT ? ErrorCode::kTimeout : ErrorCode::kIo, err,

@@ -7,6 +7,9 @@
 #include <set>
 #include <sstream>
 
+#include "hal/linux/gpiod_lines.hpp"
+#include "hal/linux/modbus_client_libmodbus.hpp"
+
 namespace forklift::app {
 
 ConfigError::ConfigError(std::string file, std::uint32_t line, std::uint32_t column,
@@ -128,6 +131,121 @@ const toml::table& section(TableReader& parent, const char* name) {
   return *node->as_table();
 }
 
+// One of a fixed set of words.
+std::string read_choice(TableReader& table, const char* key, const std::string& fallback,
+                        std::initializer_list<const char*> choices, const std::string& qualified) {
+  std::string value = fallback;
+  table.read(key, value);
+  for (const char* c : choices) {
+    if (value == c) return value;
+  }
+  std::string list;
+  for (const char* c : choices) list += (list.empty() ? "" : ", ") + std::string(c);
+  table.fail(table.node(key)->source(),
+             fmt::format("'{}' = \"{}\" is not one of {}", qualified, value, list));
+}
+
+// A GPIO line: the libgpiod URL syntax, or "sim:NAME". Empty when absent.
+void read_gpio_line(TableReader& gpio, const char* key, bool required, std::string& out) {
+  if (required) {
+    gpio.require(key, out);
+  } else {
+    gpio.read(key, out);
+  }
+  if (out.empty() && !required) return;
+  if (out == std::string("sim:") + key) return;
+  if (out.rfind("sim:", 0) == 0) {
+    gpio.fail(gpio.node(key)->source(),
+              fmt::format("'gpio.{}' = \"{}\": the simulated line is \"sim:{}\"", key, out, key));
+  }
+  if (auto url = hal::parse_gpio_line_url(out); !url.ok()) {
+    gpio.fail(gpio.node(key)->source(),
+              fmt::format("'gpio.{}' = \"{}\": {}", key, out, url.error().what));
+  }
+}
+
+void read_gpio(TableReader& top, const std::string& path, GpioSection& out) {
+  if (top.node("gpio") == nullptr) {
+    top.known("gpio");
+    return;
+  }
+  TableReader gpio(section(top, "gpio"), "gpio", path);
+  out.configured = true;
+  read_gpio_line(gpio, "estop", true, out.estop);
+  read_gpio_line(gpio, "relay", true, out.relay);
+  read_gpio_line(gpio, "beacon", false, out.beacon);
+  read_gpio_line(gpio, "horn", false, out.horn);
+  const bool sim = out.simulated();
+  for (const char* key : {"relay", "beacon", "horn"}) {
+    const toml::node* node = gpio.node(key);
+    if (node == nullptr) continue;
+    const std::string value = *node->value<std::string>();
+    if ((value.rfind("sim:", 0) == 0) != sim) {
+      gpio.fail(node->source(), fmt::format("'gpio.{}': the safety lines must be all simulated "
+                                            "(sim:) or all real, like 'gpio.estop'",
+                                            key));
+    }
+  }
+  out.estop_closed_reads_low = read_choice(gpio, "estop_closed_reads", "high", {"high", "low"},
+                                           "gpio.estop_closed_reads") == "low";
+  gpio.read("estop_release_s", out.estop_release_s);
+  if (const toml::node* n = gpio.node("estop_release_s");
+      n != nullptr && !(out.estop_release_s >= 0.0 && out.estop_release_s <= 2.0)) {
+    gpio.fail(n->source(), "'gpio.estop_release_s' must be in [0, 2] s");
+  }
+  out.relay_pulsed = read_choice(gpio, "relay_mode", "pulsed", {"pulsed", "level"},
+                                 "gpio.relay_mode") == "pulsed";
+  gpio.read_positive("horn_s", out.horn_s);
+  gpio.reject_unknown();
+}
+
+void read_mast_sensor(TableReader& top, const std::string& path, MastSensorSection& out) {
+  if (top.node("mast_sensor") == nullptr) {
+    top.known("mast_sensor");
+    return;
+  }
+  TableReader mast(section(top, "mast_sensor"), "mast_sensor", path);
+  mast.require("url", out.url);
+  if (out.url != "sim:mast") {
+    if (auto url = hal::parse_modbus_url(out.url); !url.ok()) {
+      mast.fail(mast.node("url")->source(),
+                fmt::format("'mast_sensor.url' = \"{}\": {} (or \"sim:mast\")", out.url,
+                            url.error().what));
+    }
+  }
+  mast_sensor::PollerConfig& p = out.poller;
+  mast.read_positive("rate_hz", p.rate_hz);
+  mast.read("attempts", p.attempts);
+  mast.read_positive("stale_s", out.stale_s);
+
+  TableReader regs(section(mast, "registers"), "mast_sensor.registers", path);
+  p.map.kind = read_choice(regs, "kind", "input", {"input", "holding"},
+                           "mast_sensor.registers.kind") == "input"
+                   ? mast_sensor::RegisterKind::kInput
+                   : mast_sensor::RegisterKind::kHolding;
+  regs.read("first", p.map.first);
+  regs.read("count", p.map.count);
+  regs.read("lift_height", p.map.lift_height);
+  regs.read("tilt", p.map.tilt);
+  regs.read("load_pressure", p.map.load_pressure);
+  regs.read("status", p.map.status);
+  regs.read_positive("pressure_bar_per_count", p.map.pressure_bar_per_count);
+  regs.reject_unknown();
+
+  TableReader cal(section(mast, "calibration"), "mast_sensor.calibration", path);
+  cal.read_positive("piston_area_m2", p.calibration.piston_area_m2);
+  cal.read("tare_pressure_bar", p.calibration.tare_pressure_bar);
+  cal.read_positive("force_ratio", p.calibration.force_ratio);
+  cal.reject_unknown();
+  mast.reject_unknown();
+
+  if (auto valid = mast_sensor::validate(p); !valid.ok()) {
+    const toml::node* where = mast.node("registers");
+    mast.fail(where != nullptr ? where->source() : mast.node("url")->source(),
+              fmt::format("[mast_sensor]: {}", valid.error().what));
+  }
+}
+
 const std::set<std::string> kLogLevels = {"trace", "debug",    "info", "warn",
                                           "error", "critical", "off"};
 
@@ -241,6 +359,9 @@ Config parse_config(const std::string& text, const std::string& path) {
     config.lidars.push_back(l);
   }
   lidar.reject_unknown();
+
+  read_gpio(top, path, config.gpio);
+  read_mast_sensor(top, path, config.mast_sensor);
 
   TableReader bench(section(top, "bench"), "bench", path);
   bench.read_positive("default_duration_s", config.bench.default_duration_s);

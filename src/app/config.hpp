@@ -7,6 +7,8 @@
 #include <string>
 #include <vector>
 
+#include "mast_sensor/poller.hpp"
+
 namespace forklift::app {
 
 class ConfigError : public std::runtime_error {
@@ -74,6 +76,31 @@ struct SimSection {
   std::string scenario;
 };
 
+// The safety lines: the e-stop chain input, the autonomy-enable relay, the beacon and the horn.
+// Each is a GPIO line URL (hal/linux/gpiod_lines.hpp: "gpiochip0:17?bias=pull-up") or
+// "sim:NAME" (the simulated world's chip); all real or all simulated. Without a [gpio] table the
+// daemon has no e-stop input of its own (the truck's chain still acts) and says so at start.
+struct GpioSection {
+  bool configured = false;  // a [gpio] table is present
+  std::string estop;        // required in [gpio]
+  bool estop_closed_reads_low = false;  // wiring through an inverting opto-coupler
+  double estop_release_s = 0.05;        // the chain must stay closed this long to count as released
+  std::string relay;                    // required in [gpio]
+  bool relay_pulsed = true;             // "pulsed" (watchdog relay module) or "level"
+  std::string beacon;                   // optional
+  std::string horn;                     // optional
+  double horn_s = 0.5;                  // sounded when the truck becomes engaged
+  [[nodiscard]] bool simulated() const { return estop.rfind("sim:", 0) == 0; }
+};
+
+// The mast/load sensor module over Modbus: "modbus-tcp://HOST:PORT?unit=1",
+// "modbus-rtu:///dev/ttyUSB0?baud=19200&slave=3" or "sim:mast". Empty = not fitted.
+struct MastSensorSection {
+  std::string url;
+  mast_sensor::PollerConfig poller;  // rate, attempts, register map, load calibration
+  double stale_s = 0.5;              // no good reading this long: mast inhibited, crawl only
+};
+
 struct BenchSection {
   double default_duration_s = 1.0;  // jog/mast without --for
   double max_duration_s = 30.0;
@@ -88,6 +115,8 @@ struct Config {
   SimTruckSection sim_truck;
   SimSection sim;
   std::vector<LidarSection> lidars;
+  GpioSection gpio;
+  MastSensorSection mast_sensor;
   BenchSection bench;
 };
 

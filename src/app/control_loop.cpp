@@ -17,14 +17,117 @@ const char* to_string(LoopPhase phase) {
 }
 
 ControlLoop::ControlLoop(vehicle::VehicleLink& link, const ControlLoopParams& params,
-                         core::EventLog& log, LidarSet* lidars)
+                         core::EventLog& log, LidarFeed* lidars, SafetyIo io)
     : link_(link),
       lidars_(lidars),
+      io_(io),
       params_(params),
       log_(log),
       bench_(params.limits),
       odometry_(params.wheelbase_m, params.heel_offset_m),
-      supervisor_(params.safety_limits, params.safety_timeouts) {}
+      supervisor_(params.safety_limits, params.safety_timeouts) {
+  io_status_.estop_configured = io_.estop != nullptr;
+  io_status_.relay_configured = io_.relay != nullptr;
+  io_status_.beacon_configured = io_.beacon != nullptr;
+  io_status_.horn_configured = io_.horn != nullptr;
+  io_status_.mast_sensor_configured = io_.mast_sensor != nullptr;
+}
+
+namespace {
+
+safety::SpeedMode speed_mode(control::JogMode mode) {
+  switch (mode) {
+    case control::JogMode::kApproach:
+      return safety::SpeedMode::kApproach;
+    case control::JogMode::kInsertion:
+      return safety::SpeedMode::kInsertion;
+    case control::JogMode::kTravel:
+      break;
+  }
+  return safety::SpeedMode::kTravel;
+}
+
+}  // namespace
+
+void ControlLoop::read_safety_inputs(double now_s, safety::Inputs& in) {
+  SafetyIoStatus& st = io_status_;
+  if (io_.estop != nullptr) {
+    st.estop = io_.estop->update(now_s);
+    in.estop_pressed = st.estop.pressed;
+    if (!st.estop.known) {
+      // The first release_s of a closed chain: neither pressed nor released yet. The supervisor
+      // waits in its start-up latch, as for the first feedback, instead of latching for an
+      // e-stop nobody pressed. (Once known, the state never becomes unknown again.)
+      in.estop_pressed = false;
+      in.feedback = nullptr;
+    }
+    if (st.estop.pressed != last_estop_pressed_) {
+      if (st.estop.pressed) {
+        log_.post(now_s, core::LogLevel::kWarn, "e-stop chain open (pressed, {} read errors)",
+                  st.estop.read_errors);
+      } else {
+        log_.post(now_s, core::LogLevel::kInfo, "e-stop chain closed (released)");
+      }
+      last_estop_pressed_ = st.estop.pressed;
+    }
+  }
+  // A relay the loop could not drive may still be closed: as unsafe as an open e-stop chain.
+  if (st.relay_failed) in.estop_pressed = true;
+
+  if (io_.mast_sensor != nullptr) {
+    st.mast_sensor = io_.mast_sensor->latest();
+    const mast_sensor::MastSensorSample& ms = st.mast_sensor;
+    // A reading whose status word says a value is invalid is no reading at all.
+    const bool usable = ms.has_reading && ms.reading.healthy;
+    in.mast_sensor.required = true;
+    in.mast_sensor.last_s = usable ? ms.reading.stamp_s : -1.0;
+    in.load_mass_kg = usable ? ms.reading.load_mass_kg : 0.0;
+    st.mast_sensor_age_s = ms.has_reading ? now_s - ms.reading.stamp_s : -1.0;
+    const bool fresh =
+        usable && now_s - ms.reading.stamp_s <= params_.safety_timeouts.mast_sensor_s;
+    if (fresh != mast_sensor_was_fresh_) {
+      if (fresh) {
+        log_.post(now_s, core::LogLevel::kInfo, "mast sensor: readings fresh");
+      } else {
+        log_.post(now_s, core::LogLevel::kWarn,
+                  "mast sensor: no good reading for {} s ({} timeouts, {} CRC errors, {} "
+                  "exceptions): mast inhibited, crawl speed only",
+                  params_.safety_timeouts.mast_sensor_s, ms.timeouts, ms.crc_errors,
+                  ms.exceptions);
+      }
+      mast_sensor_was_fresh_ = fresh;
+    }
+  }
+}
+
+void ControlLoop::write_safety_outputs(double now_s, const safety::Output& out, bool stopped) {
+  SafetyIoStatus& st = io_status_;
+  const bool engaged = out.relay_enable && !stopped;
+  if (io_.relay != nullptr) {
+    const bool failed = !io_.relay->update(engaged).ok();
+    if (failed && !st.relay_failed) {
+      log_.post(now_s, core::LogLevel::kError,
+                "autonomy-enable relay: write failed; treated as an open e-stop chain");
+    }
+    st.relay_failed = failed;
+    st.relay_line = io_.relay->line_level();
+    st.relay_write_errors = io_.relay->write_errors();
+  }
+  // The horn warns people nearby that the truck has just become able to move on its own.
+  if (engaged && !was_engaged_) horn_until_s_ = now_s + params_.horn_s;
+  was_engaged_ = engaged;
+  st.horn = engaged && now_s < horn_until_s_;
+  std::uint64_t errors = 0;
+  if (io_.beacon != nullptr) {
+    (void)io_.beacon->set(out.beacon && !stopped);  // counted by the line; lights are not safety
+    errors += io_.beacon->write_errors();
+  }
+  if (io_.horn != nullptr) {
+    (void)io_.horn->set(st.horn);
+    errors += io_.horn->write_errors();
+  }
+  st.output_write_errors = errors;
+}
 
 bool ControlLoop::push_command(const control::OperatorCommand& command) {
   return commands_.try_push(command);
@@ -54,6 +157,7 @@ void ControlLoop::log_transitions(double now_s, const safety::Output& out) {
       log_.post(now_s, core::LogLevel::kInfo, "safety: normal, motion allowed");
     }
     last_state_ = out.state;
+    state_since_s_ = now_s;
   }
   const vehicle::Mode mode = link_.feedback().system.mode;
   if (mode != last_mode_) {
@@ -100,14 +204,19 @@ void ControlLoop::step(double now_s, std::uint64_t cycle, bool late) {
   in.bus_off = link_.health().bus_off || link_.bus_stats().bus_off;
   in.reset_requested = reset;
   in.shutdown = phase_ != LoopPhase::kRunning;
+  read_safety_inputs(now_s, in);
   if (lidars_ != nullptr) {
-    // Freshness of every sensor; which ones are required is the mission's choice (bench: none).
+    // Freshness of every sensor; which ones are required is the mission's choice.
     for (std::size_t i = 0; i < kMaxLidars; ++i) {
       in.lidars[i].last_s =
           lidars_->loop_state()[i].scans > 0 ? lidars_->loop_state()[i].last_arrival_s : -1.0;
     }
   }
+  // Driving towards a pallet (approach, insertion) is done by what the tine LIDAR sees: the truck
+  // must not go on without it. A configuration without one cannot approach at all.
+  in.lidars[kTineLidar].required = setpoint.motion && setpoint.mode != control::JogMode::kTravel;
   safety::Request request;
+  request.mode = speed_mode(setpoint.mode);
   request.engage = phase_ != LoopPhase::kStopped;
   request.motion = setpoint.motion;
   request.speed_mps = setpoint.speed_mps;
@@ -128,6 +237,8 @@ void ControlLoop::step(double now_s, std::uint64_t cycle, bool late) {
       disable_cycles_left_ = 10;  // keep sending enable = 0 with the brake for a few cycles
     }
   }
+
+  write_safety_outputs(now_s, out, phase_ == LoopPhase::kStopped);
 
   vehicle::CommandSet commands = out.commands;
   if (phase_ == LoopPhase::kStopped) {
@@ -153,6 +264,8 @@ void ControlLoop::step(double now_s, std::uint64_t cycle, bool late) {
   s.relay_enable = out.relay_enable;
   s.beacon = out.beacon;
   s.mast_inhibited = out.mast_inhibited;
+  s.safety_since_s = state_since_s_;
+  s.io = io_status_;
   s.clamped = supervisor_.clamped();
   s.late_cycles = late_cycles_;
   s.enable_sent = commands.heartbeat.enable;

@@ -12,6 +12,9 @@
 #include "core/spsc_ring.hpp"
 #include "core/triple_buffer.hpp"
 #include "estimation/odometry.hpp"
+#include "estop/estop_input.hpp"
+#include "estop/safety_outputs.hpp"
+#include "mast_sensor/poller.hpp"
 #include "safety/supervisor.hpp"
 #include "vehicle/vehicle_link.hpp"
 
@@ -24,6 +27,35 @@ struct ControlLoopParams {
   double wheelbase_m = 1.6;
   double heel_offset_m = 0.45;      // drive axle centre to tine heel, along +x
   double shutdown_timeout_s = 5.0;  // longest wait for standstill when shutting down
+  double horn_s = 0.5;              // the horn sounds this long when the truck becomes engaged
+};
+
+// The safety devices the loop reads and drives every tick; each may be absent (nullptr). Without
+// an e-stop input the truck's own chain is the only e-stop; without the mast sensor the mast is
+// judged from the truck's CAN feedback alone. Everything here must outlive the loop.
+struct SafetyIo {
+  estop::EstopInput* estop = nullptr;
+  estop::EnableRelay* relay = nullptr;
+  estop::OutputLine* beacon = nullptr;
+  estop::OutputLine* horn = nullptr;
+  mast_sensor::MastSensorPoller* mast_sensor = nullptr;  // present = required by the supervisor
+};
+
+// What the loop saw of the safety devices this tick (plain data, part of the status).
+struct SafetyIoStatus {
+  bool estop_configured = false;
+  estop::EstopStatus estop{};
+  bool relay_configured = false;
+  bool relay_line = false;  // the level on the relay line now (toggles in pulsed mode)
+  std::uint64_t relay_write_errors = 0;
+  bool relay_failed = false;  // the last relay write failed: treated as an open e-stop chain
+  bool beacon_configured = false;
+  bool horn_configured = false;
+  bool horn = false;
+  std::uint64_t output_write_errors = 0;  // beacon and horn
+  bool mast_sensor_configured = false;
+  mast_sensor::MastSensorSample mast_sensor{};
+  double mast_sensor_age_s = -1.0;  // age of the last good reading; < 0 = never one
 };
 
 enum class LoopPhase : std::uint8_t { kRunning, kStopping, kStopped };
@@ -39,6 +71,8 @@ struct LoopStatus {
   bool relay_enable = false;
   bool beacon = false;
   bool mast_inhibited = false;
+  double safety_since_s = 0.0;  // loop time the safety state last changed
+  SafetyIoStatus io{};
   std::uint64_t clamped = 0;
   std::uint64_t late_cycles = 0;
   bool enable_sent = false;
@@ -58,7 +92,7 @@ class ControlLoop {
  public:
   // `lidars` may be null (no LIDAR configured); it must outlive the loop otherwise.
   ControlLoop(vehicle::VehicleLink& link, const ControlLoopParams& params, core::EventLog& log,
-              LidarSet* lidars = nullptr);
+              LidarFeed* lidars = nullptr, SafetyIo io = {});
 
   // Loop thread. `late`: this cycle missed its deadline (the executor skipped ahead).
   void step(double now_s, std::uint64_t cycle, bool late = false);
@@ -74,9 +108,15 @@ class ControlLoop {
  private:
   void take_commands(double now_s, bool& reset);
   void log_transitions(double now_s, const safety::Output& out);
+  // Reads the e-stop input and the mast sensor into the supervisor's inputs.
+  void read_safety_inputs(double now_s, safety::Inputs& in);
+  // Drives the relay, beacon and horn from the supervisor's verdict.
+  void write_safety_outputs(double now_s, const safety::Output& out, bool stopped);
 
   vehicle::VehicleLink& link_;
-  LidarSet* lidars_;
+  LidarFeed* lidars_;
+  SafetyIo io_;
+  SafetyIoStatus io_status_;
   ControlLoopParams params_;
   core::EventLog& log_;
   control::BenchCommander bench_;
@@ -92,6 +132,11 @@ class ControlLoop {
   int disable_cycles_left_ = 0;
   LoopPhase phase_ = LoopPhase::kRunning;
   safety::State last_state_ = safety::State::kLatched;
+  double state_since_s_ = 0.0;
+  bool last_estop_pressed_ = true;
+  bool was_engaged_ = false;
+  double horn_until_s_ = 0.0;
+  bool mast_sensor_was_fresh_ = false;
   vehicle::Mode last_mode_ = vehicle::Mode::kManual;
   std::uint64_t operator_commands_ = 0;
   std::uint64_t late_cycles_ = 0;

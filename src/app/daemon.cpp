@@ -9,6 +9,7 @@
 #include <ctime>
 #include <fstream>
 #include <iostream>
+#include <optional>
 
 #include "app/command_server.hpp"
 #include "app/control_loop.hpp"
@@ -47,8 +48,48 @@ ControlLoopParams loop_params(const Config& c) {
   p.safety_limits.min_tilt_rad = -c.vehicle.max_tilt_deg * kDegToRad;
   p.safety_limits.stop_decel_mps2 = c.vehicle.stop_decel_mps2;
   p.shutdown_timeout_s = c.vehicle.shutdown_timeout_s;
+  p.safety_timeouts.mast_sensor_s = c.mast_sensor.stale_s;
+  p.horn_s = c.gpio.horn_s;
   return p;
 }
+
+// The safety devices of the configuration, as drivers over the lines and the Modbus client that
+// build_devices() opened. Members are optional: what the configuration does not fit stays empty.
+struct SafetyDrivers {
+  std::optional<estop::EstopInput> estop;
+  std::optional<estop::EnableRelay> relay;
+  std::optional<estop::OutputLine> beacon;
+  std::optional<estop::OutputLine> horn;
+  std::optional<mast_sensor::MastSensorPoller> mast_sensor;
+
+  SafetyDrivers(const Config& c, Devices& d, const hal::Clock& clock) {
+    if (d.estop.lines != nullptr) {
+      estop::EstopConfig e;
+      e.line = d.estop.index;
+      e.polarity = c.gpio.estop_closed_reads_low ? estop::ChainPolarity::kClosedReadsLow
+                                                 : estop::ChainPolarity::kClosedReadsHigh;
+      e.debounce.release_s = c.gpio.estop_release_s;
+      estop.emplace(*d.estop.lines, e);
+    }
+    if (d.relay.lines != nullptr) {
+      relay.emplace(*d.relay.lines, d.relay.index,
+                    c.gpio.relay_pulsed ? estop::RelayMode::kPulsed : estop::RelayMode::kLevel);
+    }
+    if (d.beacon.lines != nullptr) beacon.emplace(*d.beacon.lines, d.beacon.index);
+    if (d.horn.lines != nullptr) horn.emplace(*d.horn.lines, d.horn.index);
+    if (d.mast_sensor) mast_sensor.emplace(*d.mast_sensor, clock, c.mast_sensor.poller);
+  }
+
+  SafetyIo io() {
+    SafetyIo io;
+    io.estop = estop ? &*estop : nullptr;
+    io.relay = relay ? &*relay : nullptr;
+    io.beacon = beacon ? &*beacon : nullptr;
+    io.horn = horn ? &*horn : nullptr;
+    io.mast_sensor = mast_sensor ? &*mast_sensor : nullptr;
+    return io;
+  }
+};
 
 // Parses one bench command request into an operator command. Throws std::invalid_argument.
 control::OperatorCommand operator_command(const nlohmann::json& r, const BenchSection& bench) {
@@ -75,6 +116,14 @@ control::OperatorCommand operator_command(const nlohmann::json& r, const BenchSe
     if (!speed || !steer) throw std::invalid_argument("jog needs speed_mps and steer_deg");
     c.speed_mps = *speed;
     c.steer_rad = *steer * kDegToRad;
+    const std::string mode = r.value("mode", std::string("travel"));
+    if (mode == "approach") {
+      c.mode = control::JogMode::kApproach;
+    } else if (mode == "insertion") {
+      c.mode = control::JogMode::kInsertion;
+    } else if (mode != "travel") {
+      throw std::invalid_argument("'mode' must be travel, approach or insertion");
+    }
   } else if (cmd == "mast") {
     c.kind = control::OperatorCommand::Kind::kMast;
     if (auto lift = number("lift_mps")) {
@@ -131,7 +180,12 @@ int Daemon::run(std::optional<double> run_for_s, const std::string& stats_json_p
   core::EventLog loop_log;
   vehicle::VehicleLink link(*devices.vehicle_can);
   LidarSet lidars(config_, devices.sim.get());
-  ControlLoop control(link, loop_params(config_), loop_log, &lidars);
+  SafetyDrivers safety_drivers(config_, devices, clock);
+  if (!config_.gpio.configured) {
+    spdlog::warn("no [gpio] table: forkliftd has no e-stop input and no enable relay of its own; "
+                 "only the truck's e-stop chain stops it");
+  }
+  ControlLoop control(link, loop_params(config_), loop_log, &lidars, safety_drivers.io());
 
   std::vector<core::EventLog*> logs{&loop_log};
   if (devices.sim) logs.push_back(&devices.sim->log());
@@ -146,6 +200,7 @@ int Daemon::run(std::optional<double> run_for_s, const std::string& stats_json_p
 
   if (devices.sim) devices.sim->start();
   lidars.start();
+  if (safety_drivers.mast_sensor) safety_drivers.mast_sensor->start();
   const double period_s = 1.0 / config_.loop.rate_hz;
   const core::RtReport rt = executor.start([&control, period_s](const core::Tick& tick) {
     // A cycle that woke a whole period late has overrun: the supervisor counts them.
@@ -179,7 +234,14 @@ int Daemon::run(std::optional<double> run_for_s, const std::string& stats_json_p
                                   safety::to_string(now.safety_reason) +
                                   "): clear the cause, then forkliftctl reset"}};
           }
-          if (!control.push_command(operator_command(request, config_.bench))) {
+          const control::OperatorCommand c = operator_command(request, config_.bench);
+          if (c.kind == control::OperatorCommand::Kind::kJog &&
+              c.mode != control::JogMode::kTravel &&
+              !now.lidars[kTineLidar].configured) {
+            return {{"ok", false},
+                    {"error", "approach and insertion need the tine LIDAR ([lidar.tine])"}};
+          }
+          if (!control.push_command(c)) {
             return {{"ok", false}, {"error", "command queue full, try again"}};
           }
           return {{"ok", true}};
@@ -232,6 +294,7 @@ int Daemon::run(std::optional<double> run_for_s, const std::string& stats_json_p
   }
   executor.request_stop();
   executor.join();
+  if (safety_drivers.mast_sensor) safety_drivers.mast_sensor->stop();
   lidars.stop();
   if (devices.sim) devices.sim->stop();
 

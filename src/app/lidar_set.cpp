@@ -8,11 +8,20 @@
 
 namespace forklift::app {
 
+std::size_t lidar_slot(std::string_view name) {
+  if (name == "tine") return kTineLidar;
+  if (name == "left") return kLeftLidar;
+  if (name == "right") return kRightLidar;
+  return kMaxLidars;
+}
+
 LidarSet::LidarSet(const Config& config, SimWorld* sim) {
   for (const LidarSection& l : config.lidars) {
     if (sensors_.size() == kMaxLidars) break;
     Sensor s;
     s.name = l.name;
+    s.slot = lidar_slot(l.name);
+    if (s.slot >= kMaxLidars) throw std::logic_error("unknown LIDAR " + l.name);
     s.url = l.url;
     if (l.url.rfind("sim:", 0) == 0) {
       if (sim == nullptr) throw std::logic_error("sim: LIDAR without a simulated world");
@@ -29,7 +38,7 @@ LidarSet::LidarSet(const Config& config, SimWorld* sim) {
     s.session = std::make_unique<hokuyo::Session>(
         session, hokuyo::make_stream_factory(*url, hokuyo::TransportOptions{}), *s.pool);
     s.thread = std::make_unique<hokuyo::SensorThread>(*s.session, clock_);
-    state_[sensors_.size()].configured = true;
+    state_[s.slot].configured = true;
     sensors_.push_back(std::move(s));
   }
 }
@@ -48,7 +57,7 @@ void LidarSet::stop() {
 
 void LidarSet::poll(double now_s) {
   for (std::size_t i = 0; i < sensors_.size(); ++i) {
-    LidarLoopState& st = state_[i];
+    LidarLoopState& st = state_[sensors_[i].slot];
     while (const hokuyo::Scan* scan = sensors_[i].pool->front()) {
       if (st.scans > 0 && scan->stamp_s > st.last_stamp_s) {
         const double rate = 1.0 / (scan->stamp_s - st.last_stamp_s);

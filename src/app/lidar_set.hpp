@@ -7,6 +7,7 @@
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "app/config.hpp"
@@ -20,6 +21,12 @@ namespace forklift::app {
 class SimWorld;
 
 inline constexpr std::size_t kMaxLidars = 3;
+// Each sensor has a fixed slot in the loop's arrays, whatever the configuration's order.
+inline constexpr std::size_t kTineLidar = 0;   // horizontal, at the tines: pallets
+inline constexpr std::size_t kLeftLidar = 1;   // vertical, left: truck beds
+inline constexpr std::size_t kRightLidar = 2;  // vertical, right
+// The slot of "tine", "left" or "right"; kMaxLidars for anything else.
+std::size_t lidar_slot(std::string_view name);
 
 // What the loop knows of one sensor (plain data, copied into the loop's status).
 struct LidarLoopState {
@@ -32,7 +39,17 @@ struct LidarLoopState {
   double rate_hz = 0.0;            // smoothed scan rate
 };
 
-class LidarSet {
+// What the loop needs of the LIDARs: a poll per tick and each slot's state. LidarSet is the real
+// one; lock-step tests supply scans on virtual time through their own.
+class LidarFeed {
+ public:
+  virtual ~LidarFeed() = default;
+  // Loop thread: takes every scan that arrived. Allocation-free.
+  virtual void poll(double now_s) = 0;
+  [[nodiscard]] virtual const std::array<LidarLoopState, kMaxLidars>& loop_state() const = 0;
+};
+
+class LidarSet final : public LidarFeed {
  public:
   // Resolves "sim:NAME" through `sim` (which must then exist and outlive the set). Throws
   // std::runtime_error on a URL the driver does not accept.
@@ -45,8 +62,10 @@ class LidarSet {
   void stop();
 
   // Loop thread: takes every scan waiting in each pool. Allocation-free.
-  void poll(double now_s);
-  [[nodiscard]] const std::array<LidarLoopState, kMaxLidars>& loop_state() const { return state_; }
+  void poll(double now_s) override;
+  [[nodiscard]] const std::array<LidarLoopState, kMaxLidars>& loop_state() const override {
+    return state_;
+  }
   [[nodiscard]] std::size_t size() const { return sensors_.size(); }
 
   // Command-server thread only: each sensor's session status.
@@ -55,6 +74,7 @@ class LidarSet {
  private:
   struct Sensor {
     std::string name;
+    std::size_t slot = 0;
     std::string url;
     std::unique_ptr<hokuyo::ScanPool<8>> pool;
     std::unique_ptr<hokuyo::Session> session;

@@ -71,6 +71,30 @@ SimWorld::SimWorld(const Config& config)
     lidar.server = std::move(server.value());
     lidars_.push_back(std::move(lidar));
   }
+
+  // The e-stop chain starts closed (released): a healthy truck with nobody on a button.
+  estop_closed_reads_low_ = config.gpio.estop_closed_reads_low;
+  gpio_.set_input(kEstopLine, !estop_closed_reads_low_);
+
+  if (config.mast_sensor.url == "sim:mast") {
+    const sim::ForkliftState& start = truck_.state();
+    mast_values_.write(sim::mast_values_from(start, 0.0));
+    sim::SimMastSensorConfig mast;
+    mast.map = config.mast_sensor.poller.map;
+    mast.calibration = config.mast_sensor.poller.calibration;
+    auto server = sim::SimMastSensorServer::listen_tcp(
+        mast, [this] { return mast_values_.read(); }, "127.0.0.1", 0);
+    if (!server.ok()) {
+      throw std::runtime_error(std::string("cannot start the simulated mast sensor: ") +
+                               server.error().what);
+    }
+    mast_sensor_ = std::move(server.value());
+  }
+}
+
+std::string SimWorld::mast_sensor_url() const {
+  if (!mast_sensor_) return "";
+  return "modbus-tcp://127.0.0.1:" + std::to_string(mast_sensor_->port()) + "?unit=1";
 }
 
 std::string SimWorld::lidar_url(const std::string& name) const {
@@ -111,6 +135,8 @@ void SimWorld::step(double now_s) {
     l.pose->write(sim::CarriagePose{truck.x_m, truck.y_m, truck.yaw_rad, truck.mast_height_m,
                                     truck.tilt_rad});
   }
+  // The sensor module measures the same mast the truck reports on CAN; the truck carries no load.
+  if (mast_sensor_) mast_values_.write(sim::mast_values_from(truck, 0.0));
   SimTruckSnapshot& snap = snapshot_.back();
   snap.truck = truck_.state();
   snap.gateway = status;
@@ -133,6 +159,8 @@ nlohmann::json SimWorld::apply_fault(const nlohmann::json& r) {
   };
   if (r.value("clear", false)) {
     bus_.clear_faults();
+    gpio_.set_input(kEstopLine, !estop_closed_reads_low_);
+    if (mast_sensor_) (void)mast_sensor_->set_fault(sim::MastSensorFault::kNone);
     truck_.gateway().set_estop(false);
     truck_.gateway().set_operator_override(false);
     truck_.gateway().set_manual_mode(false);
@@ -150,6 +178,32 @@ nlohmann::json SimWorld::apply_fault(const nlohmann::json& r) {
   if (r.contains("estop")) truck_.gateway().set_estop(r["estop"].get<bool>());
   if (r.contains("override")) truck_.gateway().set_operator_override(r["override"].get<bool>());
   if (r.contains("manual")) truck_.gateway().set_manual_mode(r["manual"].get<bool>());
+  if (r.contains("estop_button")) {
+    const bool pressed = r["estop_button"].get<bool>();
+    // Pressed opens the chain; the line reads the open level of the configured wiring.
+    gpio_.set_input(kEstopLine, pressed == estop_closed_reads_low_);
+  }
+  if (r.contains("mast_sensor")) {
+    if (!mast_sensor_) return {{"ok", false}, {"error", "no simulated mast sensor configured"}};
+    const std::string fault = r["mast_sensor"].get<std::string>();
+    const sim::MastSensorFault kind = fault == "none"        ? sim::MastSensorFault::kNone
+                                      : fault == "silent"    ? sim::MastSensorFault::kSilent
+                                      : fault == "exception" ? sim::MastSensorFault::kException
+                                                             : sim::MastSensorFault::kCorruptCrc;
+    if (kind == sim::MastSensorFault::kCorruptCrc) {
+      throw std::invalid_argument("mast_sensor must be none, silent or exception");
+    }
+    (void)mast_sensor_->set_fault(kind);
+  }
+  if (r.contains("lidar_stall_s")) {
+    const std::string name = r.value("lidar", std::string("tine"));
+    const double seconds = r["lidar_stall_s"].get<double>();
+    if (!(seconds > 0.0)) throw std::invalid_argument("lidar_stall_s must be > 0");
+    const auto it = std::find_if(lidars_.begin(), lidars_.end(),
+                                 [&](const SimLidar& l) { return l.name == name; });
+    if (it == lidars_.end()) return {{"ok", false}, {"error", "no simulated LIDAR '" + name + "'"}};
+    it->server->post([seconds](sim::SimHokuyo& d, double now) { d.stall(now, seconds); });
+  }
   if (r.contains("actuator_fault"))
     truck_.gateway().set_actuator_fault(r["actuator_fault"].get<bool>());
   return {{"ok", true}};
@@ -171,7 +225,24 @@ nlohmann::json SimWorld::status_json() {
                       {"scans_sent", st.scans_sent},
                       {"bytes_out", st.bytes_out}};
   }
+  nlohmann::json mast = nullptr;
+  if (mast_sensor_) {
+    const sim::SimMastSensorStats st = mast_sensor_->stats();
+    mast = {{"port", mast_sensor_->port()},
+            {"requests", st.requests},
+            {"replies", st.replies},
+            {"exceptions", st.exceptions},
+            {"ignored", st.ignored},
+            {"connections", st.connections}};
+  }
   return {{"hokuyos", lidars},
+          {"mast_sensor", mast},
+          {"gpio",
+           {{"estop_input", gpio_.read(kEstopLine).value()},
+            {"relay", gpio_.output(kRelayLine)},
+            {"relay_writes", gpio_.write_count(kRelayLine)},
+            {"beacon", gpio_.output(kBeaconLine)},
+            {"horn", gpio_.output(kHornLine)}}},
           {"truck",
            {{"x_m", s.truck.x_m},
             {"y_m", s.truck.y_m},

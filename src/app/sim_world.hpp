@@ -14,11 +14,13 @@
 #include "core/triple_buffer.hpp"
 #include "hal/clock.hpp"
 #include "hal/fake/fake_can_bus.hpp"
+#include "hal/fake/fake_gpio_chip.hpp"
 #include "sim/lidar_model.hpp"
 #include "sim/ray_caster.hpp"
 #include "sim/scenario.hpp"
 #include "sim/scene.hpp"
 #include "sim/sim_hokuyo_server.hpp"
+#include "sim/sim_mast_sensor.hpp"
 #include "sim/sim_truck.hpp"
 
 namespace forklift::app {
@@ -42,12 +44,23 @@ class SimWorld {
   [[nodiscard]] std::string lidar_url(const std::string& name) const;
   core::EventLog& log() { return log_; }
 
+  // The simulated safety lines ([gpio] with sim: URLs): one fake chip, a line each.
+  static constexpr std::size_t kEstopLine = 0;
+  static constexpr std::size_t kRelayLine = 1;
+  static constexpr std::size_t kBeaconLine = 2;
+  static constexpr std::size_t kHornLine = 3;
+  hal::FakeGpioChip& gpio() { return gpio_; }
+  // The simulated mast/load sensor as a Modbus TCP URL on loopback; "" when not configured.
+  [[nodiscard]] std::string mast_sensor_url() const;
+
   void start();
   void stop();
 
   // Fault injection from the command server: {"endpoint": "forkliftd"|"truck"|"bus", "drop": p,
   // "delay_s": s, "corrupt": p, "stuck": b, "bus_off": b, "clear": true, "estop": b,
-  // "override": b, "manual": b, "actuator_fault": b}. Returns the server's answer.
+  // "override": b, "manual": b, "actuator_fault": b, "estop_button": b (the GPIO e-stop chain),
+  // "mast_sensor": "none"|"silent"|"exception", "lidar_stall_s": s with "lidar": NAME}. Returns
+  // the server's answer.
   nlohmann::json apply_fault(const nlohmann::json& request);
   // Ground truth of the simulated truck (one reader thread: the command server).
   nlohmann::json status_json();
@@ -74,6 +87,10 @@ class SimWorld {
   std::unique_ptr<sim::Scene> scene_;
   std::unique_ptr<sim::RayCaster> caster_;
   std::vector<SimLidar> lidars_;
+  hal::FakeGpioChip gpio_{4};
+  bool estop_closed_reads_low_ = false;
+  core::TripleBuffer<mast_sensor::MastValues> mast_values_;  // read by the sensor's server thread
+  std::unique_ptr<sim::SimMastSensorServer> mast_sensor_;
   core::LoopExecutor executor_;
   vehicle::Mode last_mode_ = vehicle::Mode::kReady;
   bool started_ = false;

@@ -27,6 +27,54 @@ nlohmann::json histogram(const std::array<std::uint64_t, core::LatencyHistogram:
   return buckets;
 }
 
+nlohmann::json gpio_json(const Config& config, const SafetyIoStatus& io) {
+  if (!config.gpio.configured) return nullptr;
+  const estop::EstopStatus& e = io.estop;
+  nlohmann::json out = {
+      {"estop",
+       {{"url", config.gpio.estop},
+        {"pressed", e.pressed},
+        {"raw_pressed", e.raw_pressed},
+        {"read_failed", e.read_failed},
+        {"read_errors", e.read_errors},
+        {"presses", e.presses}}},
+      {"relay",
+       {{"url", config.gpio.relay},
+        {"mode", config.gpio.relay_pulsed ? "pulsed" : "level"},
+        {"line", io.relay_line},
+        {"failed", io.relay_failed},
+        {"write_errors", io.relay_write_errors}}},
+      {"output_write_errors", io.output_write_errors}};
+  if (io.beacon_configured) out["beacon"] = {{"url", config.gpio.beacon}};
+  if (io.horn_configured) out["horn"] = {{"url", config.gpio.horn}, {"on", io.horn}};
+  return out;
+}
+
+nlohmann::json mast_sensor_json(const StatusContext& ctx, const LoopStatus& st) {
+  if (!st.io.mast_sensor_configured) return nullptr;
+  const mast_sensor::MastSensorSample& m = st.io.mast_sensor;
+  const auto age = [](double a) { return a >= 0.0 ? nlohmann::json(a) : nlohmann::json(nullptr); };
+  return {{"url", ctx.devices.mast_sensor_url},
+          {"has_reading", m.has_reading},
+          {"healthy", m.has_reading && m.reading.healthy},
+          {"age_s", age(st.io.mast_sensor_age_s)},
+          {"fresh", m.has_reading && m.reading.healthy && st.io.mast_sensor_age_s >= 0.0 &&
+                        st.io.mast_sensor_age_s <= ctx.config.mast_sensor.stale_s},
+          {"lift_height_m", m.reading.lift_height_m},
+          {"tilt_deg", m.reading.tilt_rad * kRadToDeg},
+          {"load_pressure_bar", m.reading.load_pressure_bar},
+          {"load_mass_kg", m.reading.load_mass_kg},
+          {"status_word", m.reading.status_word},
+          {"cycles", m.cycles},
+          {"requests", m.requests},
+          {"timeouts", m.timeouts},
+          {"crc_errors", m.crc_errors},
+          {"exceptions", m.exceptions},
+          {"other_errors", m.other_errors},
+          {"last_exception", m.last_exception},
+          {"consecutive_failed_cycles", m.consecutive_failed_cycles}};
+}
+
 }  // namespace
 
 nlohmann::json loop_stats_to_json(const core::LoopStatsSnapshot& s) {
@@ -70,7 +118,9 @@ nlohmann::json status_to_json(const StatusContext& ctx, const LoopStatus& st,
                    {"beacon", st.beacon},
                    {"mast_inhibited", st.mast_inhibited},
                    {"clamped_ticks", st.clamped},
-                   {"late_cycles", st.late_cycles}};
+                   {"late_cycles", st.late_cycles},
+                   {"since_s", st.safety_since_s},
+                   {"for_s", st.stamp_s - st.safety_since_s}};
   out["vehicle"] = {{"mode", vehicle::to_string(fb.system.mode)},
                     {"reason", vehicle::to_string(fb.system.reason)},
                     {"estop", fb.system.estop},
@@ -117,10 +167,10 @@ nlohmann::json status_to_json(const StatusContext& ctx, const LoopStatus& st,
                                    {"foreign_commands", h.foreign_commands},
                                    {"tx_failed", h.tx_failed}};
   nlohmann::json lidars = ctx.lidars.status_json();
-  std::size_t index = 0;
   for (const LidarSection& l : ctx.config.lidars) {
-    if (index >= kMaxLidars || !lidars.contains(l.name)) break;
-    const LidarLoopState& ls = st.lidars[index++];
+    const std::size_t slot = lidar_slot(l.name);
+    if (slot >= kMaxLidars || !lidars.contains(l.name)) continue;
+    const LidarLoopState& ls = st.lidars[slot];
     lidars[l.name]["scan_rate_hz"] = ls.rate_hz;
     lidars[l.name]["scans_taken"] = ls.scans;
     lidars[l.name]["points"] = ls.points;
@@ -128,6 +178,8 @@ nlohmann::json status_to_json(const StatusContext& ctx, const LoopStatus& st,
     lidars[l.name]["scan_age_s"] = ls.scans > 0 ? now - ls.last_arrival_s : -1.0;
   }
   out["devices"]["lidars"] = lidars;
+  out["devices"]["gpio"] = gpio_json(ctx.config, st.io);
+  out["devices"]["mast_sensor"] = mast_sensor_json(ctx, st);
   if (ctx.devices.sim) out["sim"] = ctx.devices.sim->status_json();
   return out;
 }

@@ -22,6 +22,7 @@ void BenchCommander::apply(const OperatorCommand& command, double now_s) {
       jog_until_s_ = now_s + duration;
       jog_speed_mps_ = clamp_abs(command.speed_mps, limits_.max_speed_mps);
       jog_steer_rad_ = clamp_abs(command.steer_rad, limits_.max_steer_rad);
+      jog_mode_ = command.mode;
       break;
     case OperatorCommand::Kind::kMast:
       if (command.has_lift) {
@@ -51,6 +52,7 @@ Setpoint BenchCommander::setpoint(double now_s) const {
   if (jog_active_ && now_s < jog_until_s_) {
     sp.motion = true;
     sp.speed_mps = jog_speed_mps_;
+    sp.mode = jog_mode_;
   }
   if (lift_active_ && now_s < lift_until_s_) sp.lift_mps = lift_mps_;
   return sp;

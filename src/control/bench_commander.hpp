@@ -6,11 +6,16 @@
 
 namespace forklift::control {
 
+// Which speed limits a jog runs under; approach and insertion are the bench's way of driving
+// towards a pallet, and need the tine LIDAR (the supervisor stops the truck when it goes quiet).
+enum class JogMode : std::uint8_t { kTravel, kApproach, kInsertion };
+
 struct OperatorCommand {
   enum class Kind : std::uint8_t { kJog, kMast, kStop, kReset };  // kReset: for the supervisor
   Kind kind = Kind::kStop;
   double speed_mps = 0.0;  // jog: signed, positive forward
   double steer_rad = 0.0;  // jog: rear steering angle, positive turns left going forward
+  JogMode mode = JogMode::kTravel;
   bool has_lift = false;   // mast: lift velocity given
   double lift_mps = 0.0;
   bool has_tilt = false;   // mast: tilt target given
@@ -24,6 +29,7 @@ struct Setpoint {
   double lift_mps = 0.0;
   double tilt_rad = 0.0;   // target tilt; held after a mast command expires
   bool motion = false;     // a jog is in force (false = stand still with the brake)
+  JogMode mode = JogMode::kTravel;  // of the jog in force
 };
 
 struct BenchLimits {
@@ -52,6 +58,7 @@ class BenchCommander {
   double jog_until_s_ = 0.0;
   double jog_speed_mps_ = 0.0;
   double jog_steer_rad_ = 0.0;
+  JogMode jog_mode_ = JogMode::kTravel;
   double lift_until_s_ = 0.0;
   double lift_mps_ = 0.0;
   double tilt_rad_ = 0.0;

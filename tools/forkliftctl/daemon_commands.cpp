@@ -44,6 +44,7 @@ void add_daemon_commands(CLI::App& app, CommandRegistry& registry, const Globals
     double speed = 0.0;
     double steer_deg = 0.0;
     std::optional<double> for_s;
+    std::string mode = "travel";
   };
   auto jog_args = std::make_shared<Jog>();
   auto* jog = app.add_subcommand("jog", "drive at a speed and steering angle for a while (bench)");
@@ -51,8 +52,14 @@ void add_daemon_commands(CLI::App& app, CommandRegistry& registry, const Globals
   jog->add_option("--steer", jog_args->steer_deg, "rear steering angle, degrees, positive left")
       ->required();
   jog->add_option("--for", jog_args->for_s, "seconds (default: bench.default_duration_s)");
+  jog->add_option("--mode", jog_args->mode,
+                  "speed limits: travel, approach or insertion (the last two need the tine LIDAR)")
+      ->check(CLI::IsMember({"travel", "approach", "insertion"}));
   registry.on(jog, [&globals, jog_args] {
-    json body = {{"cmd", "jog"}, {"speed_mps", jog_args->speed}, {"steer_deg", jog_args->steer_deg}};
+    json body = {{"cmd", "jog"},
+                 {"speed_mps", jog_args->speed},
+                 {"steer_deg", jog_args->steer_deg},
+                 {"mode", jog_args->mode}};
     if (jog_args->for_s) body["for_s"] = *jog_args->for_s;
     return command(globals.socket, body);
   });

@@ -28,7 +28,9 @@ void add_sim_truck_commands(CLI::App& app, CommandRegistry& registry, const Glob
   struct Fault {
     std::string endpoint = "forkliftd";
     std::optional<double> drop, delay, corrupt;
-    std::optional<bool> stuck, bus_off, estop, override_active;
+    std::optional<bool> stuck, bus_off, estop, override_active, estop_button;
+    std::optional<std::string> mast_sensor, lidar;
+    std::optional<double> lidar_stall_s;
     bool clear = false;
   };
   auto f = std::make_shared<Fault>();
@@ -43,6 +45,15 @@ void add_sim_truck_commands(CLI::App& app, CommandRegistry& registry, const Glob
   fault->add_option("--bus-off", f->bus_off, "the endpoint goes bus-off (true/false)");
   fault->add_option("--estop", f->estop, "press / release the truck's e-stop (true/false)");
   fault->add_option("--override", f->override_active, "operator override (true/false)");
+  fault->add_option("--estop-button", f->estop_button,
+                    "press / release a button of the e-stop chain on forkliftd's GPIO input");
+  fault->add_option("--mast-sensor", f->mast_sensor,
+                    "the simulated Modbus mast sensor: none, silent (answers nothing), exception")
+      ->check(CLI::IsMember({"none", "silent", "exception"}));
+  fault->add_option("--lidar-stall", f->lidar_stall_s,
+                    "seconds the simulated LIDAR (--lidar) goes silent");
+  fault->add_option("--lidar", f->lidar, "which LIDAR --lidar-stall stalls: tine (default), left, "
+                                         "right");
   fault->add_flag("--clear", f->clear, "clear every injected fault first");
   registry.on(fault, [&globals, f] {
     nlohmann::json body = {{"cmd", "sim_fault"}, {"endpoint", f->endpoint}, {"clear", f->clear}};
@@ -53,6 +64,10 @@ void add_sim_truck_commands(CLI::App& app, CommandRegistry& registry, const Glob
     if (f->bus_off) body["bus_off"] = *f->bus_off;
     if (f->estop) body["estop"] = *f->estop;
     if (f->override_active) body["override"] = *f->override_active;
+    if (f->estop_button) body["estop_button"] = *f->estop_button;
+    if (f->mast_sensor) body["mast_sensor"] = *f->mast_sensor;
+    if (f->lidar_stall_s) body["lidar_stall_s"] = *f->lidar_stall_s;
+    if (f->lidar) body["lidar"] = *f->lidar;
     const nlohmann::json reply = forklift::app::send_request(globals.socket, body);
     if (!reply.value("ok", false)) {
       std::cerr << "forkliftctl: forkliftd refused: " << reply.value("error", "no reason") << '\n';

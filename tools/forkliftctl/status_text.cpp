@@ -57,6 +57,32 @@ std::string status_text(const nlohmann::json& s) {
   nlohmann::json devices = s.value("devices", nlohmann::json::object());
   const nlohmann::json lidars = devices.value("lidars", nlohmann::json::object());
   devices.erase("lidars");
+  const nlohmann::json gpio = devices.value("gpio", nlohmann::json());
+  const nlohmann::json mast = devices.value("mast_sensor", nlohmann::json());
+  devices.erase("gpio");
+  devices.erase("mast_sensor");
+  if (gpio.is_object()) {
+    const auto& e = gpio.value("estop", nlohmann::json::object());
+    const auto& r = gpio.value("relay", nlohmann::json::object());
+    out += fmt::format(
+        "gpio      e-stop {} ({}{})  presses {:.0f}  read errors {:.0f}   relay {} {} line {}{}\n",
+        e.value("pressed", true) ? "PRESSED" : "released", str(e, "url"),
+        e.value("read_failed", false) ? ", READ FAILED" : "", num(e, "presses"),
+        num(e, "read_errors"), str(r, "mode"), str(r, "url"), r.value("line", false),
+        r.value("failed", false) ? " WRITE FAILED" : "");
+  } else {
+    out += "gpio      not configured: no e-stop input or enable relay of forkliftd's own\n";
+  }
+  if (mast.is_object()) {
+    out += fmt::format(
+        "mast sensor {} {}  height {:.3f} m  tilt {:+.2f} deg  load {:.0f} kg  age {}  "
+        "timeouts {:.0f} crc {:.0f} exceptions {:.0f}\n",
+        str(mast, "url"), mast.value("fresh", false) ? "fresh" : "STALE (mast inhibited)",
+        num(mast, "lift_height_m"), num(mast, "tilt_deg"), num(mast, "load_mass_kg"),
+        mast["age_s"].is_number() ? fmt::format("{:.3f} s", mast["age_s"].get<double>())
+                                  : std::string("-"),
+        num(mast, "timeouts"), num(mast, "crc_errors"), num(mast, "exceptions"));
+  }
   for (const auto& [name, lidar] : lidars.items()) {
     const auto& err = lidar.value("errors", nlohmann::json::object());
     const auto& clk = lidar.value("clock", nlohmann::json::object());

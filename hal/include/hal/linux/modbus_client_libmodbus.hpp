@@ -57,6 +57,9 @@ class LibmodbusClient final : public ModbusClient {
  public:
   // Creates the context and connects (opens the tty / the TCP connection within the timeout).
   static Result<std::unique_ptr<LibmodbusClient>> connect(const ModbusUrl& url);
+  // Creates the context without connecting: the first request connects. For a daemon that must
+  // start (and keep the mast inhibited) while the sensor is still unreachable.
+  static Result<std::unique_ptr<LibmodbusClient>> create(const ModbusUrl& url);
 
   class Key {
     friend class LibmodbusClient;
@@ -81,6 +84,7 @@ class LibmodbusClient final : public ModbusClient {
   Result<void> request(Call&& call);
   Result<void> ensure_connected();
   Error fail(int err);
+  static Result<std::unique_ptr<LibmodbusClient>> make(const ModbusUrl& url);
 
   _modbus* ctx_;
   ModbusUrl url_;
