@@ -11,6 +11,15 @@ Works on a private copy of the tracked tree (never on the shared working tree), 
 are not disturbed. Exit status 1 if any non-equivalent mutant survives.
 
   tools/mutate_safety.py [--jobs N] [--limit K] [--report docs/safety-mutation.txt]
+                        [--lines 55,102] [--only-from docs/safety-mutation.txt] [--work DIR]
+
+By default every mutant is run. To iterate on a few survivors:
+  --lines L1,L2,...   only the mutants on those (1-based) lines of supervisor.cpp;
+  --only-from REPORT  only the mutants a previous report lists as SURVIVED (same KEYs, so the
+                      lines of supervisor.cpp must not have moved since);
+  --work DIR          build in DIR and keep it (re-runs rebuild only what changed) instead of a
+                      fresh temporary copy that is deleted at the end.
+Both filters together select the mutants that pass both. A subset run says so in its summary.
 """
 import argparse
 import os
@@ -100,16 +109,50 @@ def load_equivalents(path):
     return entries
 
 
+def load_survivors(path):
+    """The KEYs a previous report lists as SURVIVED."""
+    keys = set()
+    for raw in open(path):
+        if raw.startswith("SURVIVED "):
+            keys.add(raw[len("SURVIVED "):].rstrip("\n").strip())
+    return keys
+
+
+def parse_lines(text):
+    lines = set()
+    for part in text.split(","):
+        part = part.strip()
+        if not part:
+            continue
+        if "-" in part:
+            lo, hi = part.split("-", 1)
+            lines.update(range(int(lo), int(hi) + 1))
+        else:
+            lines.add(int(part))
+    return lines
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--jobs", type=int, default=os.cpu_count() or 2)
     ap.add_argument("--limit", type=int, default=0, help="stop after this many mutants (0 = all)")
     ap.add_argument("--report", default="")
+    ap.add_argument("--lines", default="",
+                    help="only mutants on these lines of supervisor.cpp, e.g. 55,102 or 100-110")
+    ap.add_argument("--only-from", default="",
+                    help="only the mutants a previous report lists as SURVIVED")
+    ap.add_argument("--work", default="",
+                    help="persistent work directory (kept; incremental rebuilds)")
     args = ap.parse_args()
     root = subprocess.check_output(["git", "rev-parse", "--show-toplevel"], text=True).strip()
     equivalents = load_equivalents(os.path.join(root, "tools", "mutation_equivalent.txt"))
+    only_lines = parse_lines(args.lines) if args.lines else None
+    only_keys = load_survivors(args.only_from) if args.only_from else None
+    subset = only_lines is not None or only_keys is not None or args.limit > 0
 
-    work = tempfile.mkdtemp(prefix="forklift-mutation-")
+    work = os.path.abspath(args.work) if args.work else tempfile.mkdtemp(
+        prefix="forklift-mutation-")
+    os.makedirs(work, exist_ok=True)
     try:
         files = subprocess.check_output(["git", "ls-files", "-z"], cwd=root).split(b"\0")
         for f in files:
@@ -119,7 +162,10 @@ def main():
             dst = os.path.join(work, f.decode())
             if os.path.isfile(src):
                 os.makedirs(os.path.dirname(dst), exist_ok=True)
+                if os.path.exists(dst) and open(src, "rb").read() == open(dst, "rb").read():
+                    continue  # unchanged: keep its time stamp, so a kept build stays valid
                 shutil.copy2(src, dst)
+                os.utime(dst)  # newer than any object built from an older copy
         build = os.path.join(work, "build")
         subprocess.check_call(["cmake", "-S", work, "-B", build, "-G", "Ninja",
                                "-DCMAKE_BUILD_TYPE=Debug", "-DFORKLIFT_BUILD_BENCH=OFF"],
@@ -136,13 +182,23 @@ def main():
         lines = original.split("\n")
         results = {"killed": 0, "survived": 0, "equivalent": 0, "stillborn": 0}
         survivors = []
+        accepted = []  # equivalent mutants that survived, with their reasons
+        listed_but_killed = []
         started = time.time()
-        for n, (i, what, new_line) in enumerate(mutants(lines)):
+        seen_keys = set()
+        n = 0
+        for i, what, new_line in mutants(lines):
+            key = f"{TARGET}:{i + 1}: {what}"
+            seen_keys.add(key)
+            if only_lines is not None and i + 1 not in only_lines:
+                continue
+            if only_keys is not None and key not in only_keys:
+                continue
             if args.limit and n >= args.limit:
-                break
+                continue
+            n += 1
             mutated = lines[:i] + [new_line] + lines[i + 1:]
             open(path, "w").write("\n".join(mutated))
-            key = f"{TARGET}:{i + 1}: {what}"
             built = subprocess.call(["ninja", "-C", build, f"-j{args.jobs}", "unit_safety"],
                                     stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL) == 0
             if not built:
@@ -155,8 +211,11 @@ def main():
                 passed = False  # a hang is detected by the test run: killed
             if not passed:
                 results["killed"] += 1
+                if key in equivalents:
+                    listed_but_killed.append(key)
             elif key in equivalents:
                 results["equivalent"] += 1
+                accepted.append(f"{key} | {equivalents[key]}")
             else:
                 results["survived"] += 1
                 survivors.append(f"{key}\n    {new_line.strip()}")
@@ -167,18 +226,38 @@ def main():
         summary = (f"mutants: {sum(results.values())}  killed {results['killed']}  "
                    f"equivalent {results['equivalent']}  survived {results['survived']}  "
                    f"did not compile {results['stillborn']}  ({elapsed:.0f} s)")
+        if subset:
+            summary += f"  [subset of {len(seen_keys)} mutants]"
         print(summary)
         for s in survivors:
             print("SURVIVED " + s)
+        # Entries of the equivalents file that name no mutant of the current file (lines moved).
+        stale_entries = sorted(k for k in equivalents if k not in seen_keys)
+        for k in stale_entries:
+            print("WARNING: tools/mutation_equivalent.txt lists a mutant that does not exist: " + k)
+        for k in listed_but_killed:
+            print("WARNING: listed as equivalent but killed by the tests (remove it): " + k)
         if args.report:
+            commit = subprocess.check_output(["git", "rev-parse", "--short", "HEAD"], cwd=root,
+                                             text=True).strip()
+            changed = subprocess.check_output(
+                ["git", "status", "--porcelain", "--", "src/safety", "tests/unit/safety",
+                 "tools/mutation_equivalent.txt"], cwd=root, text=True).strip()
             with open(os.path.join(root, args.report), "w") as out:
                 out.write("# tools/mutate_safety.py " + " ".join(sys.argv[1:]) + "\n")
+                out.write(f"# {time.strftime('%Y-%m-%d %H:%M', time.localtime(started))} - "
+                          f"{time.strftime('%H:%M %Z')}, src/safety and tests/unit/safety of "
+                          f"commit {commit}"
+                          + (" with uncommitted changes" if changed else "") + "\n")
                 out.write(summary + "\n")
                 for s in survivors:
                     out.write("SURVIVED " + s + "\n")
-        return 1 if survivors else 0
+                for a in accepted:
+                    out.write("EQUIVALENT " + a + "\n")
+        return 1 if survivors or stale_entries else 0
     finally:
-        shutil.rmtree(work, ignore_errors=True)
+        if not args.work:
+            shutil.rmtree(work, ignore_errors=True)
 
 
 if __name__ == "__main__":
