@@ -100,12 +100,11 @@ Reason Supervisor::check_faults(const Inputs& in) {
   if (in.bus_off) return Reason::kBusOff;
   const vehicle::VehicleFeedback* fb = in.feedback;
   if (fb == nullptr || fb->wheel_rx_s <= 0.0 || fb->system_rx_s <= 0.0) {
-    // Before the first feedback the truck has not moved under our control: waiting is not a
-    // fault until the grace time is over. Once started, no feedback is lost feedback.
-    const bool starting = state_ == State::kLatched && reason_ == Reason::kStartup;
-    if (!starting) return Reason::kFeedbackLost;
-    return in.now_s - start_s_ > timeouts_.startup_grace_s ? Reason::kFeedbackLost
-                                                           : Reason::kStartup;
+    // No report of a kind yet (rx time 0 = never), or no feedback source: lost feedback. Before
+    // the first feedback, step() keeps waiting in the start-up latch on this reason however long
+    // it takes (the truck has not moved under our control, so no reset is needed); a grace time
+    // would change nothing, so Timeouts::startup_grace_s is not used.
+    return Reason::kFeedbackLost;
   }
   if (in.now_s - fb->wheel_rx_s > timeouts_.feedback_s ||
       in.now_s - fb->system_rx_s > timeouts_.system_state_s) {
@@ -137,7 +136,6 @@ void Supervisor::fault(Reason reason) {
 }
 
 Output Supervisor::step(const Inputs& in, const Request& request) {
-  if (start_s_ < 0.0) start_s_ = in.now_s;
   const double dt = last_now_s_ < 0.0 ? 0.0 : std::clamp(in.now_s - last_now_s_, 0.0, 0.1);
   last_now_s_ = in.now_s;
   static const vehicle::VehicleFeedback kNoFeedback{};
@@ -148,9 +146,9 @@ Output Supervisor::step(const Inputs& in, const Request& request) {
     if (fault_now == Reason::kNone) {
       state_ = State::kNormal;
       reason_ = Reason::kNone;
-    } else if (fault_now != Reason::kStartup && fault_now != Reason::kFeedbackLost) {
+    } else if (fault_now != Reason::kFeedbackLost) {
       reason_ = fault_now;  // e-stop, override, fault before the start: latched for it
-    }
+    }  // kFeedbackLost: still waiting for the first wheel and system-state reports
   } else if (fault_now != Reason::kNone) {
     fault(fault_now);
   }
@@ -188,10 +186,9 @@ Output Supervisor::step(const Inputs& in, const Request& request) {
 
     if (!out.mast_inhibited) {
       lift = clamp_abs(request.lift_mps, limits_.max_lift_mps);
-      if ((lift > 0.0 && fb.mast.height_m >= limits_.max_height_m) ||
-          (lift < 0.0 && fb.mast.height_m <= limits_.min_height_m)) {
-        lift = 0.0;
-      }
+      // At the top no more lifting, at the bottom no more lowering (the other way stays free).
+      if (fb.mast.height_m >= limits_.max_height_m) lift = std::min(lift, 0.0);
+      if (fb.mast.height_m <= limits_.min_height_m) lift = std::max(lift, 0.0);
       const double tilt_target =
           std::isfinite(request.tilt_rad)
               ? std::clamp(request.tilt_rad, limits_.min_tilt_rad, limits_.max_tilt_rad)
@@ -237,16 +234,12 @@ Output Supervisor::step(const Inputs& in, const Request& request) {
   c.steering.enable = enable;
   c.steering.angle_rad = steer_cmd_;
   c.drive.enable = enable;
-  if (speed_cmd_ != 0.0) {
-    c.drive.direction =
-        speed_cmd_ > 0.0 ? vehicle::Direction::kForward : vehicle::Direction::kReverse;
-    c.drive.speed_mps = std::fabs(speed_cmd_);
-    c.drive.brake_ratio = 0.0;
-  } else {
-    c.drive.direction = vehicle::Direction::kNeutral;
-    c.drive.speed_mps = 0.0;
-    c.drive.brake_ratio = 1.0;
-  }
+  // Standing (speed 0): neutral with the brake held; moving: the direction of the sign.
+  c.drive.direction = speed_cmd_ > 0.0   ? vehicle::Direction::kForward
+                      : speed_cmd_ < 0.0 ? vehicle::Direction::kReverse
+                                         : vehicle::Direction::kNeutral;
+  c.drive.speed_mps = std::fabs(speed_cmd_);
+  c.drive.brake_ratio = speed_cmd_ == 0.0 ? 1.0 : 0.0;
   c.mast.enable = enable;
   c.mast.lift_velocity_mps = lift;
   c.mast.tilt_angle_rad = tilt_cmd_;

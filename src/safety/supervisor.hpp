@@ -64,7 +64,7 @@ struct Limits {
 struct Timeouts {
   double feedback_s = 0.02;      // wheel report: two of its 10 ms periods
   double system_state_s = 0.1;   // system state: two of its 50 ms periods
-  double startup_grace_s = 1.0;  // first feedback must arrive within this
+  double startup_grace_s = 1.0;  // not used: waiting for the first feedback is never a fault
   double lidar_s = 0.075;        // three scan periods at 40 Hz
   double command_source_s = 0.2;
   double mast_sensor_s = 0.5;
@@ -143,7 +143,6 @@ class Supervisor {
   Timeouts timeouts_;
   State state_ = State::kLatched;
   Reason reason_ = Reason::kStartup;
-  double start_s_ = -1.0;
   double last_now_s_ = -1.0;
   double speed_cmd_ = 0.0;  // last commanded signed speed (ramps)
   double steer_cmd_ = 0.0;
