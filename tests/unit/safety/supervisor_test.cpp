@@ -82,12 +82,19 @@ TEST_F(SupervisorTest, StartsLatchedUntilFeedbackThenEngagesWithAnEdge) {
   EXPECT_EQ(out.state, State::kLatched);
   EXPECT_EQ(out.reason, Reason::kStartup);
   EXPECT_FALSE(out.commands.heartbeat.enable);
+  EXPECT_FALSE(out.commands.steering.enable);
+  EXPECT_FALSE(out.commands.drive.enable);
+  EXPECT_FALSE(out.commands.mast.enable);
+  EXPECT_EQ(out.commands.heartbeat.state, vehicle::ControllerState::kFault);
   EXPECT_EQ(out.commands.drive.brake_ratio, 1.0);
   out = tick();
   EXPECT_EQ(out.state, State::kNormal);
   EXPECT_EQ(out.reason, Reason::kNone);
+  EXPECT_EQ(out.commands.heartbeat.state, vehicle::ControllerState::kRunning);
   EXPECT_TRUE(out.commands.heartbeat.enable);  // first 1 after 0s: the edge
+  EXPECT_TRUE(out.commands.steering.enable);
   EXPECT_TRUE(out.commands.drive.enable);
+  EXPECT_TRUE(out.commands.mast.enable);
   EXPECT_TRUE(out.relay_enable);
   EXPECT_TRUE(out.beacon);
 }
@@ -142,7 +149,11 @@ TEST_F(SupervisorTest, SpeedRampsAtTheAccelerationLimitAndClampsToTheModeLimit) 
 }
 
 TEST_F(SupervisorTest, ReverseAndStandstillBrake) {
-  Output out = drive(-0.4);
+  Output out = drive(0.4);
+  EXPECT_EQ(out.commands.drive.direction, vehicle::Direction::kForward);
+  EXPECT_NEAR(out.commands.drive.speed_mps, 0.4, 1e-9);
+  EXPECT_EQ(out.commands.drive.brake_ratio, 0.0);
+  out = drive(-0.4);
   EXPECT_EQ(out.commands.drive.direction, vehicle::Direction::kReverse);
   EXPECT_NEAR(out.commands.drive.speed_mps, 0.4, 1e-9);
   EXPECT_EQ(out.commands.drive.brake_ratio, 0.0);
@@ -192,6 +203,9 @@ TEST_F(SupervisorTest, MastRangeRatesAndNoMotionAboveSpeed) {
   EXPECT_DOUBLE_EQ(tick().commands.mast.lift_velocity_mps, -0.2);
   feedback_.mast.height_m = limits_.min_height_m;
   EXPECT_EQ(tick().commands.mast.lift_velocity_mps, 0.0);  // at the bottom: no more lowering
+  request_.lift_mps = 0.2;
+  EXPECT_DOUBLE_EQ(tick().commands.mast.lift_velocity_mps, 0.2);  // but lifting from it
+  request_.lift_mps = -0.2;
   feedback_.mast.height_m = 0.3;
   request_.tilt_rad = 1.0;
   out = tick();
@@ -323,6 +337,8 @@ TEST_F(SupervisorTest, ResetNeedsCausesGoneAndMakesAFreshEdge) {
   in_.reset_requested = true;
   out = tick();
   EXPECT_EQ(out.state, State::kNormal);
+  EXPECT_EQ(out.reason, Reason::kNone);
+  EXPECT_EQ(sup_.reason(), Reason::kNone);
   EXPECT_FALSE(out.commands.heartbeat.enable);  // the 0 of the fresh edge
   EXPECT_TRUE(tick().commands.heartbeat.enable);
   out = drive(0.5);
@@ -648,6 +664,184 @@ TEST_F(SupervisorTest, NullFeedbackIsLost) {
   EXPECT_EQ(sup_.step(in_, request_).reason, Reason::kStartup);
   in_.now_s = now_ + 5.0;
   EXPECT_EQ(sup_.step(in_, request_).state, State::kLatched);
+}
+
+// Limits are exact at their documented boundaries: mast motion is refused only while faster than
+// mast_motion_max_speed_mps, driving with a load only above travel_height_m and from
+// load_present_kg on, and a controlled stop is complete only below standstill_mps.
+TEST_F(SupervisorTest, LimitBoundariesAreExact) {
+  tick();
+  follow_truck_ = false;
+  request_.lift_mps = 0.2;
+  feedback_.wheel.speed_mps = limits_.mast_motion_max_speed_mps;  // at the limit: allowed
+  Output out = tick();
+  EXPECT_FALSE(out.mast_inhibited);
+  EXPECT_DOUBLE_EQ(out.commands.mast.lift_velocity_mps, 0.2);
+  feedback_.wheel.speed_mps = -limits_.mast_motion_max_speed_mps - 0.01;  // faster: inhibited
+  out = tick();
+  EXPECT_TRUE(out.mast_inhibited);
+  EXPECT_EQ(out.commands.mast.lift_velocity_mps, 0.0);
+  feedback_.wheel.speed_mps = 0.0;
+  request_.lift_mps = 0.0;
+
+  request_.motion = true;
+  request_.speed_mps = 1.0;
+  in_.load_mass_kg = limits_.load_present_kg;
+  feedback_.mast.height_m = limits_.travel_height_m;  // a load at travel height may drive
+  out = tick();
+  EXPECT_NEAR(out.commands.drive.speed_mps, limits_.max_accel_mps2 * kDt, 1e-12);
+  EXPECT_FALSE(out.speed_limited);
+  feedback_.mast.height_m = limits_.travel_height_m + 0.01;  // above it: no driving
+  out = run(0.5);
+  EXPECT_EQ(out.commands.drive.speed_mps, 0.0);
+  EXPECT_TRUE(out.speed_limited);
+  in_.load_mass_kg = limits_.load_present_kg - 0.5;  // lighter than a load: empty tines
+  out = tick();
+  EXPECT_NEAR(out.commands.drive.speed_mps, limits_.max_accel_mps2 * kDt, 1e-12);
+  EXPECT_FALSE(out.speed_limited);
+  in_.load_mass_kg = 0.0;
+  feedback_.mast.height_m = 0.1;
+
+  // The truck still reports exactly standstill_mps after the commanded speed reached 0: the stop
+  // is not complete (still kStopping, enable kept); below it, the stop latches.
+  in_.estop_pressed = true;
+  feedback_.wheel.speed_mps = limits_.standstill_mps;
+  out = run(0.2);
+  EXPECT_EQ(out.commands.drive.speed_mps, 0.0);
+  EXPECT_EQ(out.state, State::kStopping);
+  feedback_.wheel.speed_mps = -limits_.standstill_mps;
+  EXPECT_EQ(tick().state, State::kStopping);
+  feedback_.wheel.speed_mps = limits_.standstill_mps * 0.5;
+  EXPECT_EQ(tick().state, State::kLatched);
+}
+
+// speed_limited (and the clamped() count) says whether any part of the request was changed: speed,
+// steering angle, lift (rate or range) or tilt.
+TEST_F(SupervisorTest, SpeedLimitedFlagsEveryClampedPartOfTheRequest) {
+  tick();
+  request_.motion = true;
+  request_.speed_mps = 0.1;
+  request_.steer_rad = 0.5;
+  request_.lift_mps = 0.1;
+  request_.tilt_rad = 0.05;
+  const std::uint64_t before = sup_.clamped();
+  EXPECT_FALSE(tick().speed_limited);  // all within the limits
+  EXPECT_EQ(sup_.clamped(), before);
+  request_.steer_rad = limits_.max_steer_rad + 0.1;
+  EXPECT_TRUE(tick().speed_limited);
+  EXPECT_EQ(sup_.clamped(), before + 1);
+  request_.steer_rad = -limits_.max_steer_rad - 0.1;
+  EXPECT_TRUE(tick().speed_limited);
+  request_.steer_rad = 0.5;
+  EXPECT_FALSE(tick().speed_limited);
+  request_.lift_mps = limits_.max_lift_mps + 0.1;
+  EXPECT_TRUE(tick().speed_limited);
+  request_.lift_mps = 0.1;
+  EXPECT_FALSE(tick().speed_limited);
+  request_.tilt_rad = limits_.max_tilt_rad + 0.1;
+  EXPECT_TRUE(tick().speed_limited);
+  request_.tilt_rad = limits_.min_tilt_rad - 0.1;
+  EXPECT_TRUE(tick().speed_limited);
+  request_.tilt_rad = 0.05;
+  EXPECT_FALSE(tick().speed_limited);
+  EXPECT_EQ(sup_.clamped(), before + 5);
+}
+
+// A report whose rx time is 0 was never received (VehicleFeedback): it is not fresh even when the
+// clock is still within its timeout of 0, so the start-up latch holds until both kinds arrived.
+TEST(SupervisorStartup, NeverReceivedReportsAreNotFreshNearTimeZero) {
+  const auto reason_at = [](double now, double wheel_rx, double system_rx) {
+    Supervisor sup(Limits{}, Timeouts{});
+    vehicle::VehicleFeedback fb{};
+    fb.system.mode = Mode::kReady;
+    Inputs in{};
+    in.feedback = &fb;
+    in.now_s = now;
+    fb.wheel_rx_s = wheel_rx;
+    fb.system_rx_s = system_rx;
+    const Output out = sup.step(in, Request{});
+    EXPECT_EQ(out.state, out.reason == Reason::kNone ? State::kNormal : State::kLatched);
+    return out.reason;
+  };
+  EXPECT_EQ(reason_at(0.01, 0.0, 0.01), Reason::kStartup);  // no wheel report yet
+  EXPECT_EQ(reason_at(0.05, 0.05, 0.0), Reason::kStartup);  // no system state yet
+  EXPECT_EQ(reason_at(0.01, 0.0, 0.0), Reason::kStartup);
+  EXPECT_EQ(reason_at(0.05, 0.05, 0.05), Reason::kNone);
+}
+
+// The ramps use the time between steps: none on the first step, the real gap on the next (also
+// when the clock started at 0), at most 0.1 s after a long gap.
+TEST(SupervisorTime, RampsUseTheElapsedTimeBoundedTo100ms) {
+  const Limits limits{};
+  Request req{};
+  req.engage = true;
+  req.motion = true;
+  req.speed_mps = 1.0;
+  req.steer_rad = 1.0;
+  vehicle::VehicleFeedback fb{};
+  fb.system.mode = Mode::kReady;
+  Inputs in{};
+  in.feedback = &fb;
+  const auto step = [&](Supervisor& sup, double now, bool fresh = true) {
+    in.now_s = now;
+    if (fresh) fb.wheel_rx_s = fb.system_rx_s = now;
+    return sup.step(in, req);
+  };
+  {
+    Supervisor sup(limits, Timeouts{});
+    Output out = step(sup, 5.0);  // the first step: no time has passed
+    EXPECT_EQ(out.state, State::kNormal);
+    EXPECT_EQ(out.commands.drive.speed_mps, 0.0);
+    EXPECT_EQ(out.commands.steering.angle_rad, 0.0);
+    out = step(sup, 5.5);  // 0.5 s later: ramps as if 0.1 s had passed
+    EXPECT_NEAR(out.commands.drive.speed_mps, limits.max_accel_mps2 * 0.1, 1e-12);
+    EXPECT_NEAR(out.commands.steering.angle_rad, limits.max_steer_rate_radps * 0.1, 1e-12);
+    out = step(sup, 5.525);
+    EXPECT_NEAR(out.commands.drive.speed_mps, limits.max_accel_mps2 * 0.125, 1e-12);
+  }
+  {
+    Supervisor sup(limits, Timeouts{});
+    fb.wheel_rx_s = fb.system_rx_s = 0.0;
+    Output out = step(sup, 0.0, false);  // a clock that starts at 0: nothing received yet
+    EXPECT_EQ(out.reason, Reason::kStartup);
+    out = step(sup, 0.01);
+    EXPECT_EQ(out.state, State::kNormal);
+    EXPECT_NEAR(out.commands.drive.speed_mps, limits.max_accel_mps2 * 0.01, 1e-12);
+  }
+}
+
+// After an enable edge towards a truck that stays READY, the enable is held on every tick for
+// exactly 0.3 s (0.5 - 0.2 == 0.3 in binary), then one 0, then a new edge.
+TEST(SupervisorEnableEdge, HeldExactlyTheRetryTimeThenRetried) {
+  Supervisor sup(Limits{}, Timeouts{});
+  vehicle::VehicleFeedback fb{};
+  fb.system.mode = Mode::kReady;  // never becomes ACTIVE
+  Inputs in{};
+  in.feedback = &fb;
+  Request req{};
+  req.engage = true;
+  const auto enable_at = [&](double now) {
+    in.now_s = fb.wheel_rx_s = fb.system_rx_s = now;
+    const Output out = sup.step(in, req);
+    EXPECT_EQ(out.state, State::kNormal);
+    return out.commands.heartbeat.enable;
+  };
+  EXPECT_TRUE(enable_at(0.2));  // the edge
+  for (int k = 1; k < 30; ++k) EXPECT_TRUE(enable_at(0.2 + 0.01 * k)) << k;
+  EXPECT_TRUE(enable_at(0.5));    // exactly 0.3 s after the edge: still held
+  EXPECT_FALSE(enable_at(0.51));  // the truck did not take it: one 0 ...
+  EXPECT_TRUE(enable_at(0.52));   // ... and a new edge
+  EXPECT_TRUE(enable_at(0.53));
+}
+
+TEST_F(SupervisorTest, EnableHeldOnEveryTickWhileActive) {
+  tick();
+  for (int i = 0; i < 200; ++i) {
+    const Output out = tick();
+    ASSERT_TRUE(out.commands.heartbeat.enable) << i;
+    ASSERT_TRUE(out.relay_enable) << i;
+  }
+  EXPECT_EQ(feedback_.system.mode, Mode::kActive);
 }
 
 TEST(SupervisorWhitelist, OnlyCommandFramesMayBeSent) {
