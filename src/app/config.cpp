@@ -193,8 +193,8 @@ void read_gpio(TableReader& top, const std::string& path, GpioSection& out) {
       n != nullptr && !(out.estop_release_s >= 0.0 && out.estop_release_s <= 2.0)) {
     gpio.fail(n->source(), "'gpio.estop_release_s' must be in [0, 2] s");
   }
-  out.relay_pulsed = read_choice(gpio, "relay_mode", "pulsed", {"pulsed", "level"},
-                                 "gpio.relay_mode") == "pulsed";
+  out.relay_pulsed =
+      read_choice(gpio, "relay_mode", "pulsed", {"pulsed", "level"}, "gpio.relay_mode") == "pulsed";
   gpio.read_positive("horn_s", out.horn_s);
   gpio.reject_unknown();
 }

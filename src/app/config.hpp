@@ -81,8 +81,8 @@ struct SimSection {
 // "sim:NAME" (the simulated world's chip); all real or all simulated. Without a [gpio] table the
 // daemon has no e-stop input of its own (the truck's chain still acts) and says so at start.
 struct GpioSection {
-  bool configured = false;  // a [gpio] table is present
-  std::string estop;        // required in [gpio]
+  bool configured = false;              // a [gpio] table is present
+  std::string estop;                    // required in [gpio]
   bool estop_closed_reads_low = false;  // wiring through an inverting opto-coupler
   double estop_release_s = 0.05;        // the chain must stay closed this long to count as released
   std::string relay;                    // required in [gpio]

@@ -92,8 +92,7 @@ void ControlLoop::read_safety_inputs(double now_s, safety::Inputs& in) {
         log_.post(now_s, core::LogLevel::kWarn,
                   "mast sensor: no good reading for {} s ({} timeouts, {} CRC errors, {} "
                   "exceptions): mast inhibited, crawl speed only",
-                  params_.safety_timeouts.mast_sensor_s, ms.timeouts, ms.crc_errors,
-                  ms.exceptions);
+                  params_.safety_timeouts.mast_sensor_s, ms.timeouts, ms.crc_errors, ms.exceptions);
       }
       mast_sensor_was_fresh_ = fresh;
     }
@@ -269,6 +268,7 @@ void ControlLoop::step(double now_s, std::uint64_t cycle, bool late) {
   s.clamped = supervisor_.clamped();
   s.late_cycles = late_cycles_;
   s.enable_sent = commands.heartbeat.enable;
+  s.sent = commands;
   s.feedback = fb;
   s.health = link_.health();
   s.bus = link_.bus_stats();

@@ -76,6 +76,7 @@ struct LoopStatus {
   std::uint64_t clamped = 0;
   std::uint64_t late_cycles = 0;
   bool enable_sent = false;
+  vehicle::CommandSet sent{};  // the commands given to the link this tick
   vehicle::VehicleFeedback feedback{};
   vehicle::LinkHealth health{};
   hal::CanBusStats bus{};

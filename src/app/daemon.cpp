@@ -182,8 +182,9 @@ int Daemon::run(std::optional<double> run_for_s, const std::string& stats_json_p
   LidarSet lidars(config_, devices.sim.get());
   SafetyDrivers safety_drivers(config_, devices, clock);
   if (!config_.gpio.configured) {
-    spdlog::warn("no [gpio] table: forkliftd has no e-stop input and no enable relay of its own; "
-                 "only the truck's e-stop chain stops it");
+    spdlog::warn(
+        "no [gpio] table: forkliftd has no e-stop input and no enable relay of its own; "
+        "only the truck's e-stop chain stops it");
   }
   ControlLoop control(link, loop_params(config_), loop_log, &lidars, safety_drivers.io());
 
@@ -236,8 +237,7 @@ int Daemon::run(std::optional<double> run_for_s, const std::string& stats_json_p
           }
           const control::OperatorCommand c = operator_command(request, config_.bench);
           if (c.kind == control::OperatorCommand::Kind::kJog &&
-              c.mode != control::JogMode::kTravel &&
-              !now.lidars[kTineLidar].configured) {
+              c.mode != control::JogMode::kTravel && !now.lidars[kTineLidar].configured) {
             return {{"ok", false},
                     {"error", "approach and insertion need the tine LIDAR ([lidar.tine])"}};
           }

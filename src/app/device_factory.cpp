@@ -33,9 +33,9 @@ void open_gpio(const Config& config, Devices& devices) {
   }
   auto opened = estop::open_safety_gpio({g.estop, g.relay, g.beacon, g.horn});
   if (!opened.ok()) {
-    throw std::runtime_error("cannot open the safety GPIO lines: " +
-                             std::string(opened.error().what) + " (errno " +
-                             std::to_string(opened.error().sys_errno) + ")");
+    throw std::runtime_error(
+        "cannot open the safety GPIO lines: " + std::string(opened.error().what) + " (errno " +
+        std::to_string(opened.error().sys_errno) + ")");
   }
   estop::SafetyGpio lines = std::move(opened).value();
   const auto keep = [&devices](std::unique_ptr<hal::GpioLines> l) -> GpioLine {
@@ -55,15 +55,13 @@ void open_mast_sensor(const Config& config, Devices& devices) {
   devices.mast_sensor_url = url == "sim:mast" ? devices.sim->mast_sensor_url() : url;
   auto parsed = hal::parse_modbus_url(devices.mast_sensor_url);
   if (!parsed.ok()) {
-    throw std::runtime_error("mast sensor " + devices.mast_sensor_url + ": " +
-                             parsed.error().what);
+    throw std::runtime_error("mast sensor " + devices.mast_sensor_url + ": " + parsed.error().what);
   }
   // Not connected yet: a sensor that is unreachable at start keeps the mast inhibited until it
   // answers, like one that goes away later.
   auto client = hal::LibmodbusClient::create(parsed.value());
   if (!client.ok()) {
-    throw std::runtime_error("mast sensor " + devices.mast_sensor_url + ": " +
-                             client.error().what);
+    throw std::runtime_error("mast sensor " + devices.mast_sensor_url + ": " + client.error().what);
   }
   devices.mast_sensor = std::move(client).value();
 }

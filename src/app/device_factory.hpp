@@ -21,9 +21,9 @@ struct GpioLine {
 };
 
 struct Devices {
-  std::unique_ptr<SimWorld> sim;           // present when any device is simulated
-  std::unique_ptr<hal::CanBus> owned_can;  // a real bus opened for the vehicle
-  hal::CanBus* vehicle_can = nullptr;      // what the vehicle link uses
+  std::unique_ptr<SimWorld> sim;                            // present when any device is simulated
+  std::unique_ptr<hal::CanBus> owned_can;                   // a real bus opened for the vehicle
+  hal::CanBus* vehicle_can = nullptr;                       // what the vehicle link uses
   std::vector<std::unique_ptr<hal::GpioLines>> owned_gpio;  // real lines, one request each
   GpioLine estop, relay, beacon, horn;
   std::unique_ptr<hal::ModbusClient> mast_sensor;  // nullptr: no mast sensor

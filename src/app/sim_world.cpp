@@ -228,12 +228,9 @@ nlohmann::json SimWorld::status_json() {
   nlohmann::json mast = nullptr;
   if (mast_sensor_) {
     const sim::SimMastSensorStats st = mast_sensor_->stats();
-    mast = {{"port", mast_sensor_->port()},
-            {"requests", st.requests},
-            {"replies", st.replies},
-            {"exceptions", st.exceptions},
-            {"ignored", st.ignored},
-            {"connections", st.connections}};
+    mast = {{"port", mast_sensor_->port()}, {"requests", st.requests},
+            {"replies", st.replies},        {"exceptions", st.exceptions},
+            {"ignored", st.ignored},        {"connections", st.connections}};
   }
   return {{"hokuyos", lidars},
           {"mast_sensor", mast},

@@ -30,21 +30,20 @@ nlohmann::json histogram(const std::array<std::uint64_t, core::LatencyHistogram:
 nlohmann::json gpio_json(const Config& config, const SafetyIoStatus& io) {
   if (!config.gpio.configured) return nullptr;
   const estop::EstopStatus& e = io.estop;
-  nlohmann::json out = {
-      {"estop",
-       {{"url", config.gpio.estop},
-        {"pressed", e.pressed},
-        {"raw_pressed", e.raw_pressed},
-        {"read_failed", e.read_failed},
-        {"read_errors", e.read_errors},
-        {"presses", e.presses}}},
-      {"relay",
-       {{"url", config.gpio.relay},
-        {"mode", config.gpio.relay_pulsed ? "pulsed" : "level"},
-        {"line", io.relay_line},
-        {"failed", io.relay_failed},
-        {"write_errors", io.relay_write_errors}}},
-      {"output_write_errors", io.output_write_errors}};
+  nlohmann::json out = {{"estop",
+                         {{"url", config.gpio.estop},
+                          {"pressed", e.pressed},
+                          {"raw_pressed", e.raw_pressed},
+                          {"read_failed", e.read_failed},
+                          {"read_errors", e.read_errors},
+                          {"presses", e.presses}}},
+                        {"relay",
+                         {{"url", config.gpio.relay},
+                          {"mode", config.gpio.relay_pulsed ? "pulsed" : "level"},
+                          {"line", io.relay_line},
+                          {"failed", io.relay_failed},
+                          {"write_errors", io.relay_write_errors}}},
+                        {"output_write_errors", io.output_write_errors}};
   if (io.beacon_configured) out["beacon"] = {{"url", config.gpio.beacon}};
   if (io.horn_configured) out["horn"] = {{"url", config.gpio.horn}, {"on", io.horn}};
   return out;
@@ -176,6 +175,7 @@ nlohmann::json status_to_json(const StatusContext& ctx, const LoopStatus& st,
     lidars[l.name]["points"] = ls.points;
     lidars[l.name]["valid_points"] = ls.valid_points;
     lidars[l.name]["scan_age_s"] = ls.scans > 0 ? now - ls.last_arrival_s : -1.0;
+    lidars[l.name]["last_scan_s"] = ls.last_arrival_s;  // loop time, as safety.since_s
   }
   out["devices"]["lidars"] = lidars;
   out["devices"]["gpio"] = gpio_json(ctx.config, st.io);

@@ -13,9 +13,9 @@ double clamp_abs(double value, double limit) {
 }  // namespace
 
 void BenchCommander::apply(const OperatorCommand& command, double now_s) {
-  const double duration =
-      std::isfinite(command.duration_s) ? std::clamp(command.duration_s, 0.0, limits_.max_duration_s)
-                                        : 0.0;
+  const double duration = std::isfinite(command.duration_s)
+                              ? std::clamp(command.duration_s, 0.0, limits_.max_duration_s)
+                              : 0.0;
   switch (command.kind) {
     case OperatorCommand::Kind::kJog:
       jog_active_ = duration > 0.0;

@@ -16,9 +16,9 @@ struct OperatorCommand {
   double speed_mps = 0.0;  // jog: signed, positive forward
   double steer_rad = 0.0;  // jog: rear steering angle, positive turns left going forward
   JogMode mode = JogMode::kTravel;
-  bool has_lift = false;   // mast: lift velocity given
+  bool has_lift = false;  // mast: lift velocity given
   double lift_mps = 0.0;
-  bool has_tilt = false;   // mast: tilt target given
+  bool has_tilt = false;  // mast: tilt target given
   double tilt_rad = 0.0;
   double duration_s = 0.0;  // jog / mast: how long the command holds
 };
@@ -27,8 +27,8 @@ struct Setpoint {
   double speed_mps = 0.0;  // signed
   double steer_rad = 0.0;
   double lift_mps = 0.0;
-  double tilt_rad = 0.0;   // target tilt; held after a mast command expires
-  bool motion = false;     // a jog is in force (false = stand still with the brake)
+  double tilt_rad = 0.0;            // target tilt; held after a mast command expires
+  bool motion = false;              // a jog is in force (false = stand still with the brake)
   JogMode mode = JogMode::kTravel;  // of the jog in force
 };
 

@@ -1,8 +1,8 @@
 // forkliftd and forkliftctl as processes, the way a user runs them: exit codes, the statistics
 // file, configuration errors, and bench commands moving the simulated truck of sim.toml.
 #include <gtest/gtest.h>
-#include <signal.h>
 #include <poll.h>
+#include <signal.h>
 #include <sys/socket.h>
 #include <sys/un.h>
 #include <sys/wait.h>
@@ -169,18 +169,19 @@ TEST_F(DaemonProcess, ConfigurationErrorsExitTwoWithFileLineColumn) {
         ":3:1: error: unknown key 'vehicle.cann'");
   check("missing-key.toml", "[vehicle]\nwheelbase_m = 1.6\n",
         ":1:1: error: missing required key 'vehicle.can'");
-  const ProcessResult missing = run(std::string(FORKLIFTD_BIN) + " --config " + (dir_ / "none.toml").string());
+  const ProcessResult missing =
+      run(std::string(FORKLIFTD_BIN) + " --config " + (dir_ / "none.toml").string());
   EXPECT_EQ(missing.exit_code, 2);
   EXPECT_NE(missing.err.find("none.toml:1:1: error: cannot open the configuration file"),
             std::string::npos);
-  const ProcessResult bad_duration = run(std::string(FORKLIFTD_BIN) + " --config " +
-                               sim_config().string() + " --run-for soon");
+  const ProcessResult bad_duration =
+      run(std::string(FORKLIFTD_BIN) + " --config " + sim_config().string() + " --run-for soon");
   EXPECT_EQ(bad_duration.exit_code, 2);
 }
 
 TEST_F(DaemonProcess, RunForWritesEveryStatisticsField) {
   const ProcessResult r = run(std::string(FORKLIFTD_BIN) + " --config " + sim_config().string() +
-                    " --run-for 2s --stats-json " + (dir_ / "s.json").string());
+                              " --run-for 2s --stats-json " + (dir_ / "s.json").string());
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const json s = json::parse(slurp(dir_ / "s.json"));
   for (const char* key : {"cycles", "period_us", "overruns", "skipped_cycles",
@@ -235,8 +236,8 @@ TEST_F(DaemonProcess, JogMovesTheSimulatedTruck) {
   wait_for([](const json& s) { return s["vehicle"]["mode"] == "ACTIVE"; }, 3.0);
   const ProcessResult jog = ctl("jog --speed 0.5 --steer 10 --for 2");
   ASSERT_EQ(jog.exit_code, 0) << jog.err;
-  const json moving = wait_for(
-      [](const json& s) { return s["vehicle"]["speed_mps"].get<double>() > 0.45; }, 2.0);
+  const json moving =
+      wait_for([](const json& s) { return s["vehicle"]["speed_mps"].get<double>() > 0.45; }, 2.0);
   EXPECT_NEAR(moving["vehicle"]["speed_mps"].get<double>(), 0.5, 0.05);
   EXPECT_NEAR(moving["vehicle"]["steer_deg"].get<double>(), 10.0, 0.5);
   const json stopped = wait_for(
@@ -265,8 +266,8 @@ TEST_F(DaemonProcess, JogMovesTheSimulatedTruck) {
   ASSERT_EQ(ctl("jog --speed 0.5 --steer 0 --for 5").exit_code, 0);
   wait_for([](const json& s) { return s["vehicle"]["speed_mps"].get<double>() > 0.3; }, 2.0);
   EXPECT_EQ(ctl("stop").exit_code, 0);
-  const json held = wait_for(
-      [](const json& s) { return s["vehicle"]["speed_mps"].get<double>() == 0.0; }, 2.0);
+  const json held =
+      wait_for([](const json& s) { return s["vehicle"]["speed_mps"].get<double>() == 0.0; }, 2.0);
   EXPECT_EQ(held["vehicle"]["speed_mps"].get<double>(), 0.0);
   EXPECT_EQ(held["command"]["jog_remaining_s"].get<double>(), 0.0);
   EXPECT_EQ(held["safety"]["state"], "normal");  // an operator stop is not a fault
@@ -299,7 +300,8 @@ TEST_F(DaemonProcess, CutCommandStreamStopsTheTruck) {
   EXPECT_EQ(t["reason"], "COMMAND_TIMEOUT");
   EXPECT_EQ(t["mode"], "READY");
   EXPECT_EQ(t["speed_mps"].get<double>(), 0.0);
-  const double reaction = t["stop_started_s"].get<double>() - t["last_valid_command_s"].get<double>();
+  const double reaction =
+      t["stop_started_s"].get<double>() - t["last_valid_command_s"].get<double>();
   const double distance = t["odometer_m"].get<double>() - t["stop_start_odometer_m"].get<double>();
   ::testing::Test::RecordProperty("reaction_s", std::to_string(reaction));
   ::testing::Test::RecordProperty("braking_distance_m", std::to_string(distance));
@@ -328,6 +330,109 @@ TEST_F(DaemonProcess, CutCommandStreamStopsTheTruck) {
   EXPECT_EQ(ctl("jog --speed 0.3 --steer 0 --for 1").exit_code, 0);
 }
 
+// The e-stop chain on the daemon's GPIO input (sim.toml: the simulated world's chip): latched at
+// once, relay dropped, and neither a reset while pressed nor a release alone restarts the truck.
+TEST_F(DaemonProcess, EstopButtonLatchesUntilReleasedAndReset) {
+  start_daemon(sim_config(), "30s");
+  wait_for([](const json& s) { return s["vehicle"]["mode"] == "ACTIVE"; }, 3.0);
+  ASSERT_EQ(ctl("jog --speed 0.5 --steer 0 --for 10").exit_code, 0);
+  wait_for([](const json& s) { return s["vehicle"]["speed_mps"].get<double>() > 0.3; }, 3.0);
+  ASSERT_EQ(ctl("sim fault --estop-button true").exit_code, 0);
+  const json pressed = wait_for(
+      [](const json& s) {
+        return s["safety"]["state"] == "latched" && s["sim"]["truck"]["speed_mps"] == 0.0;
+      },
+      3.0);
+  EXPECT_EQ(pressed["safety"]["state"], "latched");
+  EXPECT_EQ(pressed["safety"]["reason"], "e-stop");
+  EXPECT_FALSE(pressed["safety"]["relay_enable"].get<bool>());
+  EXPECT_FALSE(pressed["safety"]["beacon"].get<bool>());
+  EXPECT_TRUE(pressed["devices"]["gpio"]["estop"]["pressed"].get<bool>());
+  EXPECT_EQ(pressed["devices"]["gpio"]["estop"]["presses"], 1);
+  EXPECT_FALSE(pressed["sim"]["gpio"]["relay"].get<bool>());
+  EXPECT_EQ(pressed["sim"]["truck"]["speed_mps"].get<double>(), 0.0);
+  const ProcessResult text = ctl("status");
+  EXPECT_NE(text.out.find("e-stop PRESSED"), std::string::npos) << text.out;
+
+  const ProcessResult refused = ctl("jog --speed 0.3 --steer 0 --for 1");
+  EXPECT_EQ(refused.exit_code, 1);
+  EXPECT_NE(refused.err.find("latched (e-stop)"), std::string::npos) << refused.err;
+  ASSERT_EQ(ctl("reset").exit_code, 0);  // taken, but the chain is still open
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  EXPECT_EQ(status()["safety"]["state"], "latched");
+  ASSERT_EQ(ctl("sim fault --estop-button false").exit_code, 0);
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  const json released = status();
+  EXPECT_FALSE(released["devices"]["gpio"]["estop"]["pressed"].get<bool>());
+  EXPECT_EQ(released["safety"]["state"], "latched");  // a release alone restarts nothing
+  ASSERT_EQ(ctl("reset").exit_code, 0);
+  const json again = wait_for(
+      [](const json& s) {
+        return s["safety"]["state"] == "normal" && s["vehicle"]["mode"] == "ACTIVE";
+      },
+      3.0);
+  EXPECT_EQ(again["safety"]["state"], "normal");
+  EXPECT_TRUE(again["safety"]["relay_enable"].get<bool>());
+  EXPECT_EQ(ctl("jog --speed 0.3 --steer 0 --for 1").exit_code, 0);
+}
+
+// Driving towards a pallet needs the tine LIDAR: when it goes silent the daemon stops the truck.
+// The exact bound (3 scan periods + 1 cycle) is checked on virtual time in
+// fault_injection_test.cpp; here the daemon's own loop-time stamps show it, with room for a
+// loaded machine.
+TEST_F(DaemonProcess, TineLidarStallWhileApproachingStopsTheTruck) {
+  start_daemon(sim_config(), "30s");
+  wait_for([](const json& s) { return s["vehicle"]["mode"] == "ACTIVE"; }, 3.0);
+  ASSERT_EQ(ctl("jog --speed 0.3 --steer 0 --for 10 --mode approach").exit_code, 0);
+  const json moving =
+      wait_for([](const json& s) { return s["vehicle"]["speed_mps"].get<double>() > 0.2; }, 3.0);
+  ASSERT_EQ(moving["safety"]["state"], "normal") << moving["safety"].dump();
+  ASSERT_EQ(ctl("sim fault --lidar tine --lidar-stall 3").exit_code, 0);
+  const json stopped =
+      wait_for([](const json& s) { return s["safety"]["state"] != "normal"; }, 3.0);
+  EXPECT_EQ(stopped["safety"]["reason"], "lidar lost");
+  const double reaction = stopped["safety"]["since_s"].get<double>() -
+                          stopped["devices"]["lidars"]["tine"]["last_scan_s"].get<double>();
+  ::testing::Test::RecordProperty("lidar_reaction_s", std::to_string(reaction));
+  EXPECT_GE(reaction, 0.075);
+  EXPECT_LT(reaction, 0.075 + 0.1);
+  const json still = wait_for(
+      [](const json& s) { return s["sim"]["truck"]["speed_mps"].get<double>() == 0.0; }, 3.0);
+  EXPECT_EQ(still["sim"]["truck"]["speed_mps"].get<double>(), 0.0);
+}
+
+// The Modbus mast sensor going silent: the mast is inhibited and the truck may only crawl.
+TEST_F(DaemonProcess, MastSensorSilentInhibitsTheMastAndLimitsToCrawl) {
+  start_daemon(sim_config(), "30s");
+  const json up = wait_for(
+      [](const json& s) {
+        return s["vehicle"]["mode"] == "ACTIVE" && s["devices"]["mast_sensor"]["fresh"] == true;
+      },
+      3.0);
+  ASSERT_EQ(up["devices"]["mast_sensor"]["fresh"], true);
+  EXPECT_NEAR(up["devices"]["mast_sensor"]["lift_height_m"].get<double>(),
+              up["sim"]["truck"]["mast_height_m"].get<double>(), 0.002);
+  ASSERT_EQ(ctl("sim fault --mast-sensor silent").exit_code, 0);
+  const json lost = wait_for(
+      [](const json& s) {
+        return s["safety"]["mast_inhibited"] == true &&
+               s["devices"]["mast_sensor"]["fresh"] == false;
+      },
+      3.0);
+  EXPECT_TRUE(lost["safety"]["mast_inhibited"].get<bool>());
+  EXPECT_EQ(lost["safety"]["state"], "normal");  // not a stop
+  EXPECT_GT(lost["devices"]["mast_sensor"]["timeouts"].get<int>(), 0);
+  ASSERT_EQ(ctl("jog --speed 1.0 --steer 0 --for 4").exit_code, 0);
+  std::this_thread::sleep_for(std::chrono::milliseconds(2500));
+  const json crawl = status();
+  EXPECT_LE(crawl["sim"]["truck"]["speed_mps"].get<double>(), 0.2 + 0.02);
+  EXPECT_GT(crawl["sim"]["truck"]["speed_mps"].get<double>(), 0.1);
+  ASSERT_EQ(ctl("sim fault --mast-sensor none").exit_code, 0);
+  const json back =
+      wait_for([](const json& s) { return s["safety"]["mast_inhibited"] == false; }, 3.0);
+  EXPECT_FALSE(back["safety"]["mast_inhibited"].get<bool>());
+}
+
 // Type=notify: READY once the loop runs, WATCHDOG while it runs, STOPPING at the end; plain log
 // lines without timestamps when the journal is the output.
 TEST_F(DaemonProcess, TalksToSystemd) {
@@ -350,9 +455,9 @@ TEST_F(DaemonProcess, TalksToSystemd) {
       if (n > 0) messages.emplace_back(buf, static_cast<std::size_t>(n));
     }
   });
-  start_daemon(sim_config(), "2s",
-               {{"NOTIFY_SOCKET", notify_path}, {"WATCHDOG_USEC", "400000"},
-                {"JOURNAL_STREAM", "8:12345"}});
+  start_daemon(
+      sim_config(), "2s",
+      {{"NOTIFY_SOCKET", notify_path}, {"WATCHDOG_USEC", "400000"}, {"JOURNAL_STREAM", "8:12345"}});
   EXPECT_EQ(wait_daemon(), 0);
   std::this_thread::sleep_for(std::chrono::milliseconds(100));
   done.store(true);

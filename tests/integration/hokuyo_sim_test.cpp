@@ -64,9 +64,8 @@ TEST(HokuyoAgainstSimulator, CaptureTimesWithinOneMillisecondOverTenMinutes) {
     device.step(t);
     if (!device.output().empty()) {  // device -> host
       const std::string& out = device.output();
-      auto n = device_end->write(
-          std::span<const std::uint8_t>(reinterpret_cast<const std::uint8_t*>(out.data()),
-                                        out.size()));
+      auto n = device_end->write(std::span<const std::uint8_t>(
+          reinterpret_cast<const std::uint8_t*>(out.data()), out.size()));
       if (n.ok()) device.consume_output(*n);
     }
     session.step(t);

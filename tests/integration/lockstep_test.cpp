@@ -216,7 +216,7 @@ TEST_F(LockStep, OperatorStopHoldsUntilTheNextCommand) {
   run(1.0);
   EXPECT_DOUBLE_EQ(truck_.state().speed_mps, 0.0);
   EXPECT_EQ(loop_.read_status().safety_state, safety::State::kNormal);  // not a fault
-  EXPECT_EQ(truck_.status().mode, vehicle::Mode::kActive);  // stopped, still engaged
+  EXPECT_EQ(truck_.status().mode, vehicle::Mode::kActive);              // stopped, still engaged
 }
 
 TEST_F(LockStep, CorruptedFramesAreCountedNotActedOn) {

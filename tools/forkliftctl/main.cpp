@@ -1,7 +1,6 @@
 // forkliftctl: the command line of forkliftd (CONTRACTS.md). Talks to the daemon over its Unix
 // socket and runs device tools. Exit codes: 0 success, 1 runtime failure, 2 bad arguments.
 #include <CLI/CLI.hpp>
-
 #include <iostream>
 
 #include "app/command_server.hpp"

@@ -47,13 +47,15 @@ void add_sim_truck_commands(CLI::App& app, CommandRegistry& registry, const Glob
   fault->add_option("--override", f->override_active, "operator override (true/false)");
   fault->add_option("--estop-button", f->estop_button,
                     "press / release a button of the e-stop chain on forkliftd's GPIO input");
-  fault->add_option("--mast-sensor", f->mast_sensor,
-                    "the simulated Modbus mast sensor: none, silent (answers nothing), exception")
+  fault
+      ->add_option("--mast-sensor", f->mast_sensor,
+                   "the simulated Modbus mast sensor: none, silent (answers nothing), exception")
       ->check(CLI::IsMember({"none", "silent", "exception"}));
   fault->add_option("--lidar-stall", f->lidar_stall_s,
                     "seconds the simulated LIDAR (--lidar) goes silent");
-  fault->add_option("--lidar", f->lidar, "which LIDAR --lidar-stall stalls: tine (default), left, "
-                                         "right");
+  fault->add_option("--lidar", f->lidar,
+                    "which LIDAR --lidar-stall stalls: tine (default), left, "
+                    "right");
   fault->add_flag("--clear", f->clear, "clear every injected fault first");
   registry.on(fault, [&globals, f] {
     nlohmann::json body = {{"cmd", "sim_fault"}, {"endpoint", f->endpoint}, {"clear", f->clear}};

@@ -1,8 +1,8 @@
+#include "app/config.hpp"
+
 #include <gtest/gtest.h>
 
 #include <fstream>
-
-#include "app/config.hpp"
 
 namespace forklift::app {
 namespace {
@@ -154,6 +154,103 @@ TEST(Config, MissingFile) {
     EXPECT_STREQ(e.what(),
                  "/nonexistent/forkliftd.toml:1:1: error: cannot open the configuration file");
   }
+}
+
+TEST(Config, SafetyGpioLines) {
+  const Config none = parse_config(kMinimal, "test.toml");
+  EXPECT_FALSE(none.gpio.configured);
+  const Config c = parse_config(R"([vehicle]
+can = "sim:truck"
+[gpio]
+estop = "gpiochip0:17?bias=pull-up"
+estop_closed_reads = "low"
+estop_release_s = 0.1
+relay = "gpiochip0:22"
+relay_mode = "level"
+beacon = "gpiochip1:3"
+horn_s = 1.5
+)",
+                                "test.toml");
+  EXPECT_TRUE(c.gpio.configured);
+  EXPECT_FALSE(c.gpio.simulated());
+  EXPECT_EQ(c.gpio.estop, "gpiochip0:17?bias=pull-up");
+  EXPECT_TRUE(c.gpio.estop_closed_reads_low);
+  EXPECT_DOUBLE_EQ(c.gpio.estop_release_s, 0.1);
+  EXPECT_FALSE(c.gpio.relay_pulsed);
+  EXPECT_EQ(c.gpio.beacon, "gpiochip1:3");
+  EXPECT_EQ(c.gpio.horn, "");
+  EXPECT_DOUBLE_EQ(c.gpio.horn_s, 1.5);
+  const Config sim = parse_config(
+      "[vehicle]\ncan = \"sim:truck\"\n[gpio]\nestop = \"sim:estop\"\nrelay = \"sim:relay\"\n",
+      "test.toml");
+  EXPECT_TRUE(sim.gpio.simulated());
+  EXPECT_TRUE(sim.gpio.relay_pulsed);  // the default: a crashed daemon drops the relay
+
+  const std::string head = "[vehicle]\ncan = \"sim:truck\"\n[gpio]\n";
+  EXPECT_EQ(error_of(head + "relay = \"sim:relay\"\n"),
+            "test.toml:3:1: error: missing required key 'gpio.estop'");
+  EXPECT_EQ(error_of(head + "estop = \"gpiochip0\"\nrelay = \"gpiochip0:2\"\n"),
+            "test.toml:4:9: error: 'gpio.estop' = \"gpiochip0\": "
+            "not a GPIO line: expected CHIP:OFFSET, e.g. gpiochip0:17");
+  EXPECT_EQ(error_of(head + "estop = \"sim:estop\"\nrelay = \"gpiochip0:2\"\n"),
+            "test.toml:5:9: error: 'gpio.relay': the safety lines must be all simulated (sim:) or "
+            "all real, like 'gpio.estop'");
+  EXPECT_EQ(error_of(head + "estop = \"sim:relay\"\nrelay = \"sim:relay\"\n"),
+            "test.toml:4:9: error: 'gpio.estop' = \"sim:relay\": the simulated line is "
+            "\"sim:estop\"");
+  EXPECT_EQ(
+      error_of(head + "estop = \"sim:estop\"\nrelay = \"sim:relay\"\nrelay_mode = \"blink\"\n"),
+      "test.toml:6:14: error: 'gpio.relay_mode' = \"blink\" is not one of pulsed, level");
+  EXPECT_EQ(error_of(head + "estop = \"sim:estop\"\nrelay = \"sim:relay\"\nestop_release_s = 5\n"),
+            "test.toml:6:19: error: 'gpio.estop_release_s' must be in [0, 2] s");
+  EXPECT_EQ(error_of(head + "estop = \"sim:estop\"\nrelay = \"sim:relay\"\nsiren = \"x\"\n"),
+            "test.toml:6:1: error: unknown key 'gpio.siren'");
+}
+
+TEST(Config, MastSensor) {
+  EXPECT_TRUE(parse_config(kMinimal, "test.toml").mast_sensor.url.empty());
+  const Config c = parse_config(R"([vehicle]
+can = "sim:truck"
+[mast_sensor]
+url = "modbus-rtu:///dev/ttyUSB0?baud=19200&slave=3"
+rate_hz = 50
+attempts = 3
+stale_s = 0.3
+[mast_sensor.registers]
+kind = "holding"
+first = 100
+count = 6
+status = 5
+pressure_bar_per_count = 0.05
+[mast_sensor.calibration]
+tare_pressure_bar = 12.5
+)",
+                                "test.toml");
+  const mast_sensor::PollerConfig& p = c.mast_sensor.poller;
+  EXPECT_EQ(c.mast_sensor.url, "modbus-rtu:///dev/ttyUSB0?baud=19200&slave=3");
+  EXPECT_DOUBLE_EQ(p.rate_hz, 50.0);
+  EXPECT_EQ(p.attempts, 3);
+  EXPECT_DOUBLE_EQ(c.mast_sensor.stale_s, 0.3);
+  EXPECT_EQ(p.map.kind, mast_sensor::RegisterKind::kHolding);
+  EXPECT_EQ(p.map.first, 100U);
+  EXPECT_EQ(p.map.count, 6U);
+  EXPECT_EQ(p.map.status, 5U);
+  EXPECT_EQ(p.map.tilt, 1U);  // default
+  EXPECT_DOUBLE_EQ(p.map.pressure_bar_per_count, 0.05);
+  EXPECT_DOUBLE_EQ(p.calibration.tare_pressure_bar, 12.5);
+
+  const std::string head = "[vehicle]\ncan = \"sim:truck\"\n[mast_sensor]\n";
+  const std::string e = error_of(head + "url = \"modbus-udp://x\"\n");
+  EXPECT_EQ(e.rfind("test.toml:4:7: error: 'mast_sensor.url' = \"modbus-udp://x\": ", 0), 0U) << e;
+  EXPECT_EQ(error_of(head + "url = \"sim:mast\"\n[mast_sensor.registers]\ncount = 2\nstatus = 3\n"),
+            "test.toml:5:1: error: [mast_sensor]: mast sensor register offset outside the block");
+  EXPECT_EQ(error_of(head + "url = \"sim:mast\"\nrate_hz = 0\n"),
+            "test.toml:5:11: error: 'mast_sensor.rate_hz' must be > 0");
+  EXPECT_EQ(error_of(head + "url = \"sim:mast\"\n[mast_sensor.registers]\nkind = \"coil\"\n"),
+            "test.toml:6:8: error: 'mast_sensor.registers.kind' = \"coil\" is not one of input, "
+            "holding");
+  EXPECT_EQ(error_of(head + "rate_hz = 10\n"),
+            "test.toml:3:1: error: missing required key 'mast_sensor.url'");
 }
 
 // Every configuration file the project ships must load.
