@@ -184,6 +184,7 @@ def main():
         survivors = []
         accepted = []  # equivalent mutants that survived, with their reasons
         listed_but_killed = []
+        stillborn = []
         started = time.time()
         seen_keys = set()
         n = 0
@@ -203,6 +204,8 @@ def main():
                                     stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL) == 0
             if not built:
                 results["stillborn"] += 1
+                stillborn.append(key)
+                print(f"{key}: did not compile", flush=True)
                 continue
             try:
                 passed = subprocess.call([test, "--gtest_brief=1"], stdout=subprocess.DEVNULL,
@@ -254,6 +257,8 @@ def main():
                     out.write("SURVIVED " + s + "\n")
                 for a in accepted:
                     out.write("EQUIVALENT " + a + "\n")
+                for k in stillborn:
+                    out.write("DID NOT COMPILE " + k + "\n")
         return 1 if survivors or stale_entries else 0
     finally:
         if not args.work:
