@@ -18,6 +18,9 @@ void VehicleLink::poll(double now_s) {
       continue;
     }
     ++health_.rx_frames;
+    // A bus-off controller takes no part in the bus: receiving proves it is back, even when the
+    // "restarted" error frame was lost (receive overflow).
+    health_.bus_off = false;
     accept(ev.frame, now_s);
   }
 }

@@ -265,6 +265,9 @@ Result<std::optional<CanEvent>> SocketCanBus::receive() {
     std::memcpy(ev.frame.data.data(), raw.data, ev.frame.len);
     ev.frame.stamp_s = stamp;
     ++stats_.rx_frames;
+    // A bus-off controller receives nothing: a frame proves it recovered, even when the
+    // "restarted" error frame was lost to a receive overflow.
+    stats_.bus_off = false;
     push_pending(ev);
   }
   return receive();

@@ -25,7 +25,8 @@ ControlLoop::ControlLoop(vehicle::VehicleLink& link, const ControlLoopParams& pa
       log_(log),
       bench_(params.limits),
       odometry_(params.wheelbase_m, params.heel_offset_m),
-      supervisor_(params.safety_limits, params.safety_timeouts) {
+      supervisor_(params.safety_limits, params.safety_timeouts),
+      bus_off_(params.bus_off) {
   io_status_.estop_configured = io_.estop != nullptr;
   io_status_.relay_configured = io_.relay != nullptr;
   io_status_.beacon_configured = io_.beacon != nullptr;
@@ -200,7 +201,7 @@ void ControlLoop::step(double now_s, std::uint64_t cycle, bool late) {
   in.now_s = now_s;
   in.cycle_late = late;
   in.feedback = &fb;
-  in.bus_off = link_.health().bus_off || link_.bus_stats().bus_off;
+  in.bus_off = bus_off_.step(link_.health().bus_off || link_.bus_stats().bus_off, now_s);
   in.reset_requested = reset;
   in.shutdown = phase_ != LoopPhase::kRunning;
   read_safety_inputs(now_s, in);
@@ -272,6 +273,9 @@ void ControlLoop::step(double now_s, std::uint64_t cycle, bool late) {
   s.feedback = fb;
   s.health = link_.health();
   s.bus = link_.bus_stats();
+  s.bus_off_held = in.bus_off;
+  s.bus_off_episodes = bus_off_.episodes();
+  s.bus_off_flapping = bus_off_.flapping();
   s.odometry = odometry_.pose();
   s.odometry_distance_m = odometry_.distance_m();
   s.setpoint = setpoint;

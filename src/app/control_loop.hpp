@@ -16,6 +16,7 @@
 #include "estop/safety_outputs.hpp"
 #include "mast_sensor/poller.hpp"
 #include "safety/supervisor.hpp"
+#include "vehicle/bus_off_policy.hpp"
 #include "vehicle/vehicle_link.hpp"
 
 namespace forklift::app {
@@ -28,6 +29,7 @@ struct ControlLoopParams {
   double heel_offset_m = 0.45;      // drive axle centre to tine heel, along +x
   double shutdown_timeout_s = 5.0;  // longest wait for standstill when shutting down
   double horn_s = 0.5;              // the horn sounds this long when the truck becomes engaged
+  vehicle::BusOffPolicyConfig bus_off{};
 };
 
 // The safety devices the loop reads and drives every tick; each may be absent (nullptr). Without
@@ -80,6 +82,9 @@ struct LoopStatus {
   vehicle::VehicleFeedback feedback{};
   vehicle::LinkHealth health{};
   hal::CanBusStats bus{};
+  bool bus_off_held = false;  // what the supervisor sees (BusOffPolicy), not the controller
+  std::uint64_t bus_off_episodes = 0;
+  bool bus_off_flapping = false;
   estimation::Pose2 odometry{};
   double odometry_distance_m = 0.0;
   control::Setpoint setpoint{};
@@ -123,6 +128,7 @@ class ControlLoop {
   control::BenchCommander bench_;
   estimation::Odometry odometry_;
   safety::Supervisor supervisor_;
+  vehicle::BusOffPolicy bus_off_;
   core::SpscRing<control::OperatorCommand, 64> commands_;
   core::TripleBuffer<LoopStatus> status_;
   std::atomic<bool> shutdown_requested_{false};

@@ -450,6 +450,31 @@ TEST_F(FaultInjection, BusOffStopsRecoversAndNeedsReset) {
   jog(0.5, 0.0, 2.0);
   run(1.5);
   EXPECT_NEAR(speed(), 0.5, 0.03);
+  EXPECT_EQ(status().bus_off_episodes, 1U);
+}
+
+TEST_F(FaultInjection, FlappingBusIsHeldOffForAMinute) {
+  start();
+  run(1.0);
+  const std::size_t ep = *bus_.index_of("forkliftd");
+  for (int i = 0; i < 3; ++i) {
+    bus_.set_bus_off(ep, true);
+    run(0.2);
+    bus_.set_bus_off(ep, false);
+    run(2.0);
+  }
+  EXPECT_TRUE(status().bus_off_flapping);
+  push(control::OperatorCommand::Kind::kReset);
+  run(30.0);
+  push(control::OperatorCommand::Kind::kReset);
+  run(0.5);
+  EXPECT_EQ(status().safety_state, safety::State::kLatched);  // still held
+  EXPECT_EQ(status().safety_reason, safety::Reason::kBusOff);
+  run(30.0);  // 60 s after the bus was last off
+  EXPECT_FALSE(status().bus_off_held);
+  push(control::OperatorCommand::Kind::kReset);
+  run(0.5);
+  EXPECT_EQ(status().safety_state, safety::State::kNormal);
 }
 
 TEST_F(FaultInjection, CommandsBeyondEveryLimitAreClampedNeverSent) {

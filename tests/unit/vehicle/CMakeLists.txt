@@ -1,5 +1,6 @@
 forklift_test(unit_vehicle
   SOURCES crc8_test.cpp codec_test.cpp counter_test.cpp dbc_file_test.cpp drift_test.cpp
+          bus_off_policy_test.cpp
   LIBS forklift_vehicle
   LABELS vehicle)
 
