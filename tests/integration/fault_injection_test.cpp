@@ -10,6 +10,7 @@
 #include <set>
 
 #include "app/control_loop.hpp"
+#include "core/alloc_counter.hpp"
 #include "core/event_log.hpp"
 #include "estop/estop_input.hpp"
 #include "estop/safety_outputs.hpp"
@@ -524,6 +525,36 @@ TEST_F(FaultInjection, CommandsBeyondEveryLimitAreClampedNeverSent) {
     }
   }
   EXPECT_EQ(ids_seen_.count(0x101), 1U);
+}
+
+// The loop's tick with every safety device attached (e-stop, relay, beacon, horn, mast sensor,
+// LIDAR freshness) allocates nothing; the mast sensor's poll runs on another thread in the daemon
+// and is left out of the count here.
+TEST_F(FaultInjection, LoopStepWithEverySafetyDeviceDoesNotAllocate) {
+  start(/*mast_sensor=*/true);
+  run(1.0);
+  jog(0.4, 5.0, 3.0, control::JogMode::kApproach);
+  mast(0.1, 1.0);
+  std::uint64_t counted = 0;
+  for (int i = 0; i < 300; ++i) {
+    ++tick_;
+    clock_.set(static_cast<double>(tick_) * 0.005);
+    truck_.step(clock_.now());
+    if (tick_ % 10 == 0) poller_->poll_once();
+    if (tick_ % 2 == 0) {
+      const std::uint64_t before = core::alloc_counter::thread_count();
+      {
+        core::alloc_counter::ScopedCounting counting;
+        loop_->step(clock_.now(), static_cast<std::uint64_t>(tick_ / 2));
+      }
+      counted += core::alloc_counter::thread_count() - before;
+    }
+    drain();
+  }
+  EXPECT_EQ(counted, 0U);
+  EXPECT_GT(truck_.state().odometer_m, 0.1);
+  EXPECT_EQ(status().safety_state, safety::State::kNormal);
+  EXPECT_TRUE(status().io.mast_sensor.has_reading);
 }
 
 }  // namespace
