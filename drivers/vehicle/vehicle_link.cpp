@@ -15,6 +15,10 @@ void VehicleLink::poll(double now_s) {
       ++health_.bus_errors;
       if (ev.error.kind == hal::CanErrorKind::kBusOff) health_.bus_off = true;
       if (ev.error.kind == hal::CanErrorKind::kRestarted) health_.bus_off = false;
+      // Error passive and TX timeouts are warnings: the bus still carries frames, and if too
+      // few get through the feedback timeout stops the truck. They are counted and logged.
+      if (ev.error.kind == hal::CanErrorKind::kControllerProblem) ++health_.controller_problems;
+      if (ev.error.kind == hal::CanErrorKind::kTxTimeout) ++health_.tx_timeouts;
       continue;
     }
     ++health_.rx_frames;

@@ -33,11 +33,13 @@ struct LinkHealth {
   std::uint64_t wrong_length = 0;
   std::uint64_t out_of_range = 0;
   std::uint64_t unknown_id = 0;
-  std::uint64_t repeated_counter = 0;  // stale or replayed: rejected
-  std::uint64_t lost_frames = 0;       // counter jumps: frames that never arrived
-  std::uint64_t foreign_commands = 0;  // command frames from another sender on the bus
-  std::uint64_t bus_errors = 0;        // controller error events
-  std::uint64_t tx_failed = 0;         // command frames the bus refused (dropped / bus-off)
+  std::uint64_t repeated_counter = 0;     // stale or replayed: rejected
+  std::uint64_t lost_frames = 0;          // counter jumps: frames that never arrived
+  std::uint64_t foreign_commands = 0;     // command frames from another sender on the bus
+  std::uint64_t bus_errors = 0;           // controller error events, all kinds
+  std::uint64_t controller_problems = 0;  // error passive / warning: the bus still works
+  std::uint64_t tx_timeouts = 0;
+  std::uint64_t tx_failed = 0;  // command frames the bus refused (dropped / bus-off)
   bool bus_off = false;
   // Sum of the rejections above: a change tells the loop "malformed data seen".
   [[nodiscard]] std::uint64_t rejected() const {

@@ -89,6 +89,13 @@ class FakeCanBus::Endpoint final : public CanBus {
       bus_off_seen_ = bus_off;
       return error_event(bus_off ? CanErrorKind::kBusOff : CanErrorKind::kRestarted);
     }
+    for (std::size_t k = 0; k < injected_.size(); ++k) {
+      std::uint32_t pending = injected_[k].load(std::memory_order_acquire);
+      while (pending > 0 &&
+             !injected_[k].compare_exchange_weak(pending, pending - 1, std::memory_order_acq_rel)) {
+      }
+      if (pending > 0) return error_event(kInjectable[k]);
+    }
     const std::uint64_t drops = rx_dropped();
     if (drops != drops_seen_) {
       drops_seen_ = drops;
@@ -148,6 +155,11 @@ class FakeCanBus::Endpoint final : public CanBus {
     return {dropped_.load(std::memory_order_relaxed), corrupted_.load(std::memory_order_relaxed),
             repeated_.load(std::memory_order_relaxed)};
   }
+
+  // The error kinds inject_error() can deliver, and how many of each are waiting.
+  static constexpr std::array<CanErrorKind, 3> kInjectable = {
+      CanErrorKind::kControllerProblem, CanErrorKind::kTxTimeout, CanErrorKind::kProtocol};
+  std::array<std::atomic<std::uint32_t>, kInjectable.size()> injected_{};
 
   Faults faults_;
   std::atomic<bool> bus_off_{false};
@@ -276,6 +288,17 @@ void FakeCanBus::set_bus_off(std::size_t endpoint, bool bus_off) {
   for (std::size_t i = 0; i < endpoints_.size(); ++i) {
     if (endpoint == kBusWide || endpoint == i)
       endpoints_[i]->bus_off_.store(bus_off, std::memory_order_release);
+  }
+}
+
+void FakeCanBus::inject_error(std::size_t endpoint, CanErrorKind kind) {
+  for (std::size_t k = 0; k < Endpoint::kInjectable.size(); ++k) {
+    if (Endpoint::kInjectable[k] != kind) continue;
+    for (std::size_t i = 0; i < endpoints_.size(); ++i) {
+      if (endpoint == kBusWide || endpoint == i) {
+        endpoints_[i]->injected_[k].fetch_add(1, std::memory_order_acq_rel);
+      }
+    }
   }
 }
 

@@ -165,6 +165,16 @@ void ControlLoop::log_transitions(double now_s, const safety::Output& out) {
               last_mode_, mode, link_.feedback().system.reason);
     last_mode_ = mode;
   }
+  const std::uint64_t warnings = link_.health().controller_problems + link_.health().tx_timeouts;
+  if (warnings != last_can_warnings_) {
+    if (last_can_warnings_ == 0 || now_s - last_can_warning_log_s_ >= 1.0) {
+      log_.post(now_s, core::LogLevel::kWarn,
+                "CAN controller: {} error-passive/warning and {} TX-timeout reports so far",
+                link_.health().controller_problems, link_.health().tx_timeouts);
+      last_can_warning_log_s_ = now_s;
+    }
+    last_can_warnings_ = warnings;
+  }
   const std::uint64_t rejected = link_.health().rejected();
   if (rejected != last_rejected_) {
     // Once per burst: the first one, then at most once a second while they keep coming.

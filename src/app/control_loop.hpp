@@ -149,6 +149,8 @@ class ControlLoop {
   std::uint64_t late_cycles_ = 0;
   std::uint64_t last_rejected_ = 0;
   double last_reject_log_s_ = 0.0;
+  std::uint64_t last_can_warnings_ = 0;
+  double last_can_warning_log_s_ = 0.0;
 };
 
 }  // namespace forklift::app

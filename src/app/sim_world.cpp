@@ -175,6 +175,14 @@ nlohmann::json SimWorld::apply_fault(const nlohmann::json& r) {
   }
   if (r.contains("stuck")) bus_.set_stuck(endpoint, r["stuck"].get<bool>());
   if (r.contains("bus_off")) bus_.set_bus_off(endpoint, r["bus_off"].get<bool>());
+  if (r.contains("can_error")) {
+    const std::string kind = r["can_error"].get<std::string>();
+    if (kind != "error-passive" && kind != "tx-timeout") {
+      throw std::invalid_argument("can_error must be error-passive or tx-timeout");
+    }
+    bus_.inject_error(endpoint, kind == "error-passive" ? hal::CanErrorKind::kControllerProblem
+                                                        : hal::CanErrorKind::kTxTimeout);
+  }
   if (r.contains("estop")) truck_.gateway().set_estop(r["estop"].get<bool>());
   if (r.contains("override")) truck_.gateway().set_operator_override(r["override"].get<bool>());
   if (r.contains("manual")) truck_.gateway().set_manual_mode(r["manual"].get<bool>());

@@ -167,7 +167,9 @@ nlohmann::json status_to_json(const StatusContext& ctx, const LoopStatus& st,
                                    {"repeated_counter", h.repeated_counter},
                                    {"lost_frames", h.lost_frames},
                                    {"foreign_commands", h.foreign_commands},
-                                   {"tx_failed", h.tx_failed}};
+                                   {"tx_failed", h.tx_failed},
+                                   {"controller_problems", h.controller_problems},
+                                   {"tx_timeouts", h.tx_timeouts}};
   nlohmann::json lidars = ctx.lidars.status_json();
   for (const LidarSection& l : ctx.config.lidars) {
     const std::size_t slot = lidar_slot(l.name);

@@ -454,6 +454,24 @@ TEST_F(FaultInjection, BusOffStopsRecoversAndNeedsReset) {
   EXPECT_EQ(status().bus_off_episodes, 1U);
 }
 
+// Error passive and TX timeouts are warnings: counted and logged, no stop while frames flow.
+TEST_F(FaultInjection, ErrorPassiveAndTxTimeoutAreCountedNotStops) {
+  start();
+  drive(0.5);
+  const std::size_t ep = *bus_.index_of("forkliftd");
+  bus_.inject_error(ep, hal::CanErrorKind::kControllerProblem);
+  bus_.inject_error(ep, hal::CanErrorKind::kControllerProblem);
+  bus_.inject_error(ep, hal::CanErrorKind::kTxTimeout);
+  bus_.inject_error(ep, hal::CanErrorKind::kBusOff);  // not injectable this way: ignored
+  run(0.5);
+  EXPECT_EQ(status().health.controller_problems, 2U);
+  EXPECT_EQ(status().health.tx_timeouts, 1U);
+  EXPECT_EQ(status().health.bus_errors, 3U);
+  EXPECT_FALSE(status().health.bus_off);
+  EXPECT_EQ(status().safety_state, safety::State::kNormal);
+  EXPECT_NEAR(speed(), 0.5, 0.03);
+}
+
 TEST_F(FaultInjection, FlappingBusIsHeldOffForAMinute) {
   start();
   run(1.0);

@@ -29,7 +29,7 @@ void add_sim_truck_commands(CLI::App& app, CommandRegistry& registry, const Glob
     std::string endpoint = "forkliftd";
     std::optional<double> drop, delay, corrupt;
     std::optional<bool> stuck, bus_off, estop, override_active, estop_button;
-    std::optional<std::string> mast_sensor, lidar;
+    std::optional<std::string> mast_sensor, lidar, can_error;
     std::optional<double> lidar_stall_s;
     bool clear = false;
   };
@@ -51,6 +51,10 @@ void add_sim_truck_commands(CLI::App& app, CommandRegistry& registry, const Glob
       ->add_option("--mast-sensor", f->mast_sensor,
                    "the simulated Modbus mast sensor: none, silent (answers nothing), exception")
       ->check(CLI::IsMember({"none", "silent", "exception"}));
+  fault
+      ->add_option("--can-error", f->can_error,
+                   "the endpoint's controller reports one error frame: error-passive, tx-timeout")
+      ->check(CLI::IsMember({"error-passive", "tx-timeout"}));
   fault->add_option("--lidar-stall", f->lidar_stall_s,
                     "seconds the simulated LIDAR (--lidar) goes silent");
   fault->add_option("--lidar", f->lidar,
@@ -70,6 +74,7 @@ void add_sim_truck_commands(CLI::App& app, CommandRegistry& registry, const Glob
     if (f->mast_sensor) body["mast_sensor"] = *f->mast_sensor;
     if (f->lidar_stall_s) body["lidar_stall_s"] = *f->lidar_stall_s;
     if (f->lidar) body["lidar"] = *f->lidar;
+    if (f->can_error) body["can_error"] = *f->can_error;
     const nlohmann::json reply = forklift::app::send_request(globals.socket, body);
     if (!reply.value("ok", false)) {
       std::cerr << "forkliftctl: forkliftd refused: " << reply.value("error", "no reason") << '\n';

@@ -222,6 +222,31 @@ TEST_F(FakeCanBusTest, BusOffFailsSendsAndRestartIsReported) {
   EXPECT_EQ(drain_frames(b).size(), 1U);
 }
 
+TEST_F(FakeCanBusTest, InjectedControllerErrorsArriveOnceAndFramesKeepFlowing) {
+  auto& a = bus.endpoint(0);
+  auto& b = bus.endpoint(1);
+  bus.inject_error(0, CanErrorKind::kControllerProblem);
+  bus.inject_error(0, CanErrorKind::kTxTimeout);
+  bus.inject_error(0, CanErrorKind::kBusOff);      // only through set_bus_off
+  bus.inject_error(0, CanErrorKind::kRxOverflow);  // only by overflowing a ring
+  ASSERT_TRUE(b.send(frame(0x2, {})).ok());
+  auto ev = next(a);
+  ASSERT_TRUE(ev);
+  ASSERT_EQ(ev->type, CanEvent::Type::kError);
+  EXPECT_EQ(ev->error.kind, CanErrorKind::kControllerProblem);
+  ev = next(a);
+  ASSERT_TRUE(ev);
+  EXPECT_EQ(ev->error.kind, CanErrorKind::kTxTimeout);
+  ev = next(a);
+  ASSERT_TRUE(ev);
+  EXPECT_EQ(ev->type, CanEvent::Type::kFrame);  // an error-passive controller still receives
+  EXPECT_EQ(ev->frame.id, 0x2U);
+  EXPECT_FALSE(next(a));
+  EXPECT_FALSE(a.stats().bus_off);
+  EXPECT_EQ(a.stats().error_events, 2U);
+  EXPECT_FALSE(next(b)) << "injected on endpoint 0 only";
+}
+
 TEST_F(FakeCanBusTest, BusWideBusOffReachesEveryEndpoint) {
   bus.set_bus_off(FakeCanBus::kBusWide, true);
   for (std::size_t i = 0; i < bus.endpoint_count(); ++i) {

@@ -17,6 +17,9 @@
 //   set_bus_off(ep, on)             the endpoint's controller goes bus-off: its send() fails with
 //                                   kBusOff, it receives nothing but one kBusOff error event;
 //                                   set_bus_off(ep, false) is the restart and delivers kRestarted
+//   inject_error(ep, kind)          the endpoint's controller reports an error frame of `kind`
+//                                   (error passive / warning, TX timeout, protocol) once; frames
+//                                   keep flowing, as they do on a real error-passive controller
 // Random draws come from a per-sender generator seeded from FakeCanBusOptions::seed, so a run
 // with the same seed, frames and fault settings drops and corrupts the same frames.
 #include <atomic>
@@ -71,6 +74,9 @@ class FakeCanBus {
   void set_corrupt_probability(std::size_t endpoint, double probability);
   void set_stuck(std::size_t endpoint, bool stuck);
   void set_bus_off(std::size_t endpoint, bool bus_off);
+  // kBusOff / kRestarted go through set_bus_off, kRxOverflow happens when a ring overflows:
+  // those kinds are ignored here.
+  void inject_error(std::size_t endpoint, CanErrorKind kind);
   // Every fault off, bus-wide and on every endpoint (bus-off endpoints restart).
   void clear_faults();
   [[nodiscard]] FakeCanFaultCounters fault_counters(std::size_t endpoint) const;
