@@ -2,14 +2,20 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace forklift::perception {
+
+double edge_bracket_height(double sensor_h_m, double face_m, double low_rad, double high_rad) {
+  return sensor_h_m + 0.5 * face_m * (std::tan(low_rad) + std::tan(high_rad));
+}
 
 TruckDetector::TruckDetector(TruckDetectorConfig config)
     : config_(std::move(config)),
       ws_(hokuyo::kMaxSteps),
       above_(hokuyo::kMaxSteps),
       band_(hokuyo::kMaxSteps),
+      above_step_(hokuyo::kMaxSteps),
       face_x_(hokuyo::kMaxSteps) {}
 
 TruckSide TruckDetector::detect_side(const hokuyo::Scan& scan, const VerticalLidarMount& mount) {
@@ -26,6 +32,7 @@ TruckSide TruckDetector::detect_side(const hokuyo::Scan& scan, const VerticalLid
     const double fwd = r * std::cos(elev);
     const double z = mount.z_m + r * std::sin(elev);
     if (fwd < config_.min_forward_m || z <= ground) continue;
+    above_step_[n] = static_cast<std::uint16_t>(i);
     above_[n++] = Vec2{fwd, z - config_.ground_z_m};
   }
   side.above_ground = n;
@@ -50,8 +57,12 @@ TruckSide TruckDetector::detect_side(const hokuyo::Scan& scan, const VerticalLid
     return side;
   }
   double h = config_.search_height_m - top->rho;
-  // Whether the highest returns are on the vertical face (just beyond d) or on the deck.
-  const bool top_on_face = top->centroid.x() < 0.03;
+  // Whether the highest returns are on the vertical face (just beyond d) or on the deck. A sensor
+  // below the edge cannot see the deck's top; above it, the highest band returns tell (a mixed
+  // pixel at the edge can lie in the band, so they are the only test there).
+  const double sensor_h = mount.z_m - config_.ground_z_m;
+  const bool below_edge = h > sensor_h;
+  const bool top_on_face = below_edge || top->centroid.x() < 0.03;
   double dist = *d;
   if (config_.refine) {
     // The vertical face: returns just below the top, around d. Their median is the face distance,
@@ -67,11 +78,65 @@ TruckSide TruckDetector::detect_side(const hokuyo::Scan& scan, const VerticalLid
       std::nth_element(face_x_.begin(), mid, face_x_.begin() + static_cast<std::ptrdiff_t>(m));
       dist = *mid;
     }
-    // When the highest returns are on the face (sensor below the deck, or the deck's first
-    // return beyond the band), the highest one is on average half a vertical spacing under the
-    // edge, and DISTFIND averages nu of them.
-    const double sensor_h = mount.z_m - config_.ground_z_m;
-    if (top_on_face) {
+    if (below_edge) {
+      // The edge bracket (the sensor is below the edge, so every ray over it goes to what stands
+      // behind the edge, or to nothing). The highest ray on the face near the top (within
+      // face_tolerance_m of the face distance) is under the edge; the next ray up that went over it
+      // is above.
+      const double up = mount.angle_up ? 1.0 : -1.0;  // elevation = pitch + up * angle
+      const double step_up = up * scan.angle_increment_rad > 0.0 ? 1.0 : -1.0;
+      double best_elev = -std::numeric_limits<double>::infinity();
+      std::size_t best = count;
+      for (std::size_t j = 0; j < n; ++j) {
+        const Vec2& p = above_[j];
+        if (std::abs(p.x() - dist) > config_.face_tolerance_m) continue;
+        if (p.y() < h - 0.3 || p.y() > h + 0.15) continue;
+        const double elev = mount.pitch_rad + up * scan.angle_of(above_step_[j]);
+        if (elev <= best_elev) continue;
+        best_elev = elev;
+        best = above_step_[j];
+      }
+      // The rays above it. A ray with no return, or with a return beyond the face that the ray
+      // after it confirms (same surface), went cleanly over the edge. A lone return between the
+      // face and what lies behind it may be a mixed pixel whose beam straddled the edge: it
+      // belongs to neither side, so the bracket reaches up to the ray after it.
+      const auto ray_fwd = [&](std::ptrdiff_t j, double& fwd) {  // false: no return
+        if (j < 0 || static_cast<std::size_t>(j) >= count) return false;
+        const auto u = static_cast<std::size_t>(j);
+        const double r = scan.ranges_m[u];
+        if (!scan.valid(u) || r < scan.range_min_m ||
+            (scan.range_max_m > 0.0 && r > scan.range_max_m)) {
+          return false;
+        }
+        fwd = r * std::cos(mount.pitch_rad + up * scan.angle_of(u));
+        return true;
+      };
+      const auto step = static_cast<std::ptrdiff_t>(step_up);
+      const auto above = static_cast<std::ptrdiff_t>(best) + step;
+      bool over = best < count;
+      int rays_up = 1;  // the over ray: this many rays above the highest face ray
+      double f1 = 0.0, f2 = 0.0;
+      if (over && ray_fwd(above, f1)) {
+        if (f1 < dist - config_.face_tolerance_m) {
+          over = false;  // blocked by something nearer than the face
+        } else {
+          const bool confirmed =
+              ray_fwd(above + step, f2) && std::abs(f2 - f1) <= 1.5 * config_.face_tolerance_m;
+          if (!confirmed) {
+            rays_up = 2;
+            if (ray_fwd(above + step, f2) && f2 < dist - config_.face_tolerance_m) over = false;
+          }
+        }
+      }
+      if (over) {
+        const double high = best_elev + rays_up * std::abs(scan.angle_increment_rad);
+        h = edge_bracket_height(sensor_h, dist, best_elev, high);
+        side.bracketed = true;
+      }
+    }
+    if (top_on_face && !side.bracketed) {
+      // No clean bracket: the highest return is on average half a vertical spacing under the
+      // edge, and DISTFIND averages nu of them.
       const double spacing = std::hypot(dist, h - sensor_h) * std::abs(scan.angle_increment_rad) *
                              std::hypot(dist, h - sensor_h) / std::max(0.2, dist);
       h += 0.5 * config_.nu_height * spacing;

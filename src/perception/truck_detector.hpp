@@ -3,6 +3,7 @@
 // above the ground estimate, DISTFIND for the bed's distance, the band [d, d + epsilon] searched
 // from 5 m above the ground for the bed height, then left/right consistency and a coarse prior.
 // Buffers are allocated in the constructor; detect() does not allocate.
+#include <cstdint>
 #include <optional>
 #include <vector>
 
@@ -44,9 +45,15 @@ struct TruckDetectorConfig {
   double search_height_m = 5.0;  // the band is searched downwards from this height
   std::size_t min_points = 3;
   double max_height_difference_m = 0.06;  // left vs right
-  // Beyond the paper: the bed distance refined as the median of the face returns, and the
-  // height corrected for DISTFIND's (nu/2)-spacing pull when the sensor sits below the bed top.
+  // Beyond the paper: the bed distance refined as the median of the face returns, and, when the
+  // sensor sits below the bed top, the height taken from the bracket of rays around the edge: the
+  // highest ray that hit the vertical face and the next ray up, which went over the edge. The
+  // estimate is the midpoint of their heights at the face distance (error within half a ray
+  // spacing, instead of up to one spacing for the highest return).
   bool refine = true;
+  // A return is on the vertical face when its forward distance is within this of the face
+  // distance: 3 sigma of the UTM-30LX's range noise (10 mm below 10 m).
+  double face_tolerance_m = 0.03;
   TruckPrior prior;
 };
 
@@ -58,7 +65,14 @@ struct TruckSide {
   Vec2 point{0.0, 0.0};     // z_left / z_right: the edge point in the vehicle frame (x, y)
   std::size_t above_ground = 0;
   std::size_t band_points = 0;
+  // How the height was found: the edge bracket (sensor below the bed top), or the deck returns.
+  bool bracketed = false;
 };
+
+// The edge bracket: a sensor at height sensor_h_m sees a vertical face at forward distance
+// face_m; the highest ray on the face has elevation low_rad, the next ray up (which went over the
+// edge) high_rad. The edge lies between the two rays' heights at the face; returns the midpoint.
+double edge_bracket_height(double sensor_h_m, double face_m, double low_rad, double high_rad);
 
 struct TruckDetection {
   bool detected = false;
@@ -81,6 +95,7 @@ class TruckDetector {
   TruckDetectorConfig config_;
   EdgeWorkspace ws_;
   std::vector<Vec2> above_, band_;
+  std::vector<std::uint16_t> above_step_;  // scan step of each point of above_
   std::vector<double> face_x_;
 };
 

@@ -52,12 +52,93 @@ TEST(TruckDetector, MeasuresHeightDistanceAndHeadingWithoutNoise) {
     const auto r = vertical_scan(t, det.config().right.y_m, z_s, {0.0, 0.0, false}, rng);
     const auto d = det.detect(*l, *r);
     ASSERT_TRUE(d.detected) << d.reason << " z_s=" << z_s;
-    EXPECT_NEAR(d.height_m, 1.25, 0.015) << z_s;
+    // Below the bed top: the edge bracket, within half a ray spacing (13 mm at 3 m); above it,
+    // the highest returns with their correction.
+    EXPECT_EQ(d.left.bracketed, z_s < 1.25) << z_s;
+    EXPECT_NEAR(d.height_m, 1.25, z_s < 1.25 ? 0.0066 : 0.015) << z_s;
     EXPECT_NEAR(d.x_m, 3.0, 0.01) << z_s;
     EXPECT_NEAR(d.y_m, 0.0, 1e-9) << z_s;
     EXPECT_NEAR(d.yaw_rad, 5.0 * kDeg, 0.3 * kDeg) << z_s;
     EXPECT_NEAR(d.left.distance_m, 3.0 - 0.45 * std::tan(t.yaw), 0.01);
   }
+}
+
+TEST(TruckDetector, EdgeBracketHeightIsTheMidpointAtTheFace) {
+  // Sensor 1.0 m high, face 4.0 m ahead; the rays meet the face 0.25 m and 0.27 m above the
+  // sensor, so the edge is estimated at 1.0 + 0.26 m.
+  EXPECT_NEAR(edge_bracket_height(1.0, 4.0, std::atan(0.25 / 4.0), std::atan(0.27 / 4.0)), 1.26,
+              1e-12);
+  // Rays below the sensor (a bed lower than the sensor, seen from above its face).
+  EXPECT_NEAR(edge_bracket_height(1.5, 2.0, std::atan(-0.4 / 2.0), std::atan(-0.3 / 2.0)), 1.15,
+              1e-12);
+}
+
+// Noise-free beds swept finely in height, the sensor below the bed top: the height comes from the
+// bracket of the highest face ray and the next ray up, so the error is within half a vertical ray
+// spacing at the face and has no bias (the highest return alone is half a spacing low on average).
+TEST(TruckDetector, BracketHeightErrorIsWithinHalfASpacing) {
+  std::mt19937_64 rng(5);
+  const double z_s = 1.0;
+  TruckDetector det(config_at(z_s));
+  for (double x0 : {2.5, 4.5}) {
+    std::vector<double> err;
+    double worst_ratio = 0.0;
+    for (double h = 1.20; h < 1.30; h += 0.0013) {
+      const Truck t{h, x0, 0.0};
+      const auto l = vertical_scan(t, 0.45, z_s, {0.0, 0.0, false}, rng);
+      const auto r = vertical_scan(t, -0.45, z_s, {0.0, 0.0, false}, rng);
+      const auto d = det.detect(*l, *r);
+      ASSERT_TRUE(d.detected) << d.reason << " h=" << h;
+      EXPECT_TRUE(d.left.bracketed);
+      EXPECT_TRUE(d.right.bracketed);
+      const double e = std::atan((h - z_s) / x0);
+      const double spacing = x0 * 0.25 * kDeg / (std::cos(e) * std::cos(e));
+      err.push_back(d.height_m - h);
+      worst_ratio = std::max(worst_ratio, std::abs(d.height_m - h) / spacing);
+    }
+    double mean = 0.0;
+    for (double e : err) mean += e / static_cast<double>(err.size());
+    const double spacing = x0 * 0.25 * kDeg;
+    EXPECT_LE(worst_ratio, 0.5 + 0.02) << x0;
+    EXPECT_LE(std::abs(mean), 0.1 * spacing) << x0;
+  }
+}
+
+// A lone return between the face and the surface behind it, just above the highest face ray, may
+// be a mixed pixel whose beam straddled the edge: the bracket then reaches to the ray after it.
+TEST(TruckDetector, MixedPixelAtTheEdgeWidensTheBracket) {
+  std::mt19937_64 rng(6);
+  const double z_s = 1.0, x0 = 3.0;
+  const Truck t{1.25, x0, 0.0};
+  testing::Scene scene;
+  scene.add_wall({0.3, -z_s}, {40.0, -z_s});
+  scene.add_box({x0 + 3.5, t.height - 0.08 - z_s}, 0.0, 3.5, 0.08);  // deck
+  scene.add_box({x0 + 3.5, t.height - 0.30 - z_s}, 0.0, 3.2, 0.14);  // beams
+  scene.add_box({x0 + 0.3, t.height + 0.5 - z_s}, 0.0, 0.1, 0.5);    // load behind the edge
+  auto scan = testing::render(scene, {0.0, 0.0, false}, rng);
+  TruckDetector det(config_at(z_s));
+  const auto clean = det.detect_side(*scan, det.config().left);
+  ASSERT_TRUE(clean.ok);
+  ASSERT_TRUE(clean.bracketed);
+  // The highest face ray and the one above it (angles increase upwards).
+  std::size_t top = 0;
+  for (std::size_t i = 0; i < scan->count; ++i) {
+    if (scan->valid(i) && std::abs(scan->ranges_m[i] * std::cos(scan->angle_of(i)) - x0) < 0.01 &&
+        scan->ranges_m[i] * std::sin(scan->angle_of(i)) < t.height - z_s) {
+      top = i;
+    }
+  }
+  const double a0 = scan->angle_of(top), a1 = scan->angle_of(top + 1), a2 = scan->angle_of(top + 2);
+  EXPECT_NEAR(clean.height_m, edge_bracket_height(z_s, x0, a0, a1), 1e-3);
+  // The ray above now returns halfway between the face and the load.
+  scan->ranges_m[top + 1] = static_cast<float>((x0 + 0.1) / std::cos(a1));
+  const auto mixed = det.detect_side(*scan, det.config().left);
+  ASSERT_TRUE(mixed.bracketed);
+  EXPECT_NEAR(mixed.height_m, edge_bracket_height(z_s, x0, a0, a2), 1e-3);
+  // Something nearer than the face above it: no bracket (the correction of the highest return).
+  scan->ranges_m[top + 1] = static_cast<float>((x0 - 0.5) / std::cos(a1));
+  const auto blocked = det.detect_side(*scan, det.config().left);
+  EXPECT_FALSE(blocked.bracketed);
 }
 
 TEST(TruckDetector, NoisyBedsWithinTheIssueTargets) {
