@@ -4,12 +4,14 @@
 #include <chrono>
 #include <cmath>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <memory>
 #include <numbers>
 #include <random>
 #include <vector>
 
+#include "perception/face_bound.hpp"
 #include "perception/scan_file.hpp"
 #include "perception/truck_detector.hpp"
 #include "sim/lidar_model.hpp"
@@ -41,7 +43,89 @@ struct Band {
   double lo, hi;
   int trials = 0, detected = 0;
   std::vector<double> lateral, depth, yaw, width;
+  // Cramér-Rao bounds (sigma) from the true rays on the front face: all of them, and only those
+  // away from depth edges (no possible mixed pixel); the face-point counts.
+  std::vector<double> yaw_sigma, yaw_sigma_clean, depth_sigma, face_points, clean_points;
+  int unbounded = 0;  // trials with fewer than two distinct face points
 };
+
+// The p95 of |e| when each trial's error is N(0, sigma_k^2): solves mean_k erf(x / (sigma_k
+// sqrt 2)) = 0.95 by bisection.
+double mixture_p95(const std::vector<double>& sigma) {
+  if (sigma.empty()) return 0.0;
+  double hi = 0.0;
+  for (double v : sigma) hi = std::max(hi, 4.0 * v);
+  double lo = 0.0;
+  for (int it = 0; it < 100; ++it) {
+    const double x = 0.5 * (lo + hi);
+    double f = 0.0;
+    for (double v : sigma) f += std::erf(x / (v * std::numbers::sqrt2));
+    (f / static_cast<double>(sigma.size()) < 0.95 ? lo : hi) = x;
+  }
+  return 0.5 * (lo + hi);
+}
+
+// The rays of the tine lidar (at its true pose, extrinsic error included) that hit the pallet's
+// front face (block or stringer faces in the face plane), from the scene's exact geometry:
+// where each meets the face (along the face from the face centre, positive left) and the cosine
+// of its incidence. `clean` keeps only rays whose scan neighbours are not across a depth edge
+// (where the scanner can return a mixed pixel).
+void true_face_rays(const sim::Scene& scene, const sim::RayCaster& caster,
+                    const sim::LidarModel& lidar, const Eigen::Isometry3d& nominal_pose,
+                    const sim::NoiseSpec& noise, std::vector<perception::FaceRay>& all,
+                    std::vector<perception::FaceRay>& clean) {
+  all.clear();
+  clean.clear();
+  const sim::SceneObject* pallet = nullptr;
+  int pallet_index = -1;
+  for (std::size_t i = 0; i < scene.objects.size(); ++i) {
+    if (scene.objects[i].kind == sim::ObjectKind::kPallet) {
+      pallet = &scene.objects[i];
+      pallet_index = static_cast<int>(i);
+      break;
+    }
+  }
+  if (!pallet) return;
+  const Eigen::Isometry3d pose = nominal_pose * lidar.extrinsic_error();
+  const sim::LidarGeometry& g = lidar.geometry();
+  const double c = std::cos(pallet->yaw_rad), sn = std::sin(pallet->yaw_rad);
+  const Eigen::Vector3d normal(c, sn, 0.0);  // into the pallet
+  std::vector<double> range;
+  std::vector<perception::FaceRay> ray_on;
+  std::vector<bool> on_face;
+  for (int step = g.amin; step <= g.amax; ++step) {
+    const double a = g.angle_of_step(step);
+    const sim::Ray ray{pose.translation(),
+                       pose.linear() * Eigen::Vector3d(std::cos(a), std::sin(a), 0.0)};
+    const sim::Hit hit = caster.cast(ray, noise.max_range_m);
+    range.push_back(hit.hit() ? hit.distance_m : std::numeric_limits<double>::infinity());
+    bool face = false;
+    perception::FaceRay fr;
+    if (hit.object == pallet_index && hit.part >= 0) {
+      const sim::PartKind kind = pallet->parts[static_cast<std::size_t>(hit.part)].kind;
+      const Eigen::Vector3d rel = ray.origin + hit.distance_m * ray.direction - pallet->position;
+      const double x_obj = c * rel.x() + sn * rel.y();
+      const double y_obj = -sn * rel.x() + c * rel.y();
+      if ((kind == sim::PartKind::kBlock || kind == sim::PartKind::kStringer) &&
+          std::abs(x_obj) < 1e-6) {
+        face = true;
+        fr = {y_obj, std::abs(normal.dot(ray.direction))};
+      }
+    }
+    on_face.push_back(face);
+    ray_on.push_back(fr);
+  }
+  for (std::size_t i = 0; i < range.size(); ++i) {
+    if (!on_face[i]) continue;
+    all.push_back(ray_on[i]);
+    bool edge = false;
+    for (std::size_t j : {i - 1, i + 1}) {  // i - 1 wraps to a huge index at i = 0
+      if (j >= range.size() || !std::isfinite(range[j])) continue;
+      if (std::abs(range[j] - range[i]) >= noise.mixed_pixel_min_jump_m) edge = true;
+    }
+    if (!edge) clean.push_back(ray_on[i]);
+  }
+}
 
 void set_pallet_type(sim::PalletSpec& p, const std::string& type) {
   if (type.empty()) return;
@@ -98,6 +182,7 @@ json run_perception_eval(const sim::Scenario& base, const PerceptionEvalOptions&
   std::vector<double> t_height_far, t_dist_far, t_yaw_far;
   int truck_far_trials = 0, truck_far_detected = 0;
 
+  std::vector<perception::FaceRay> face_all, face_clean;
   auto scan = std::make_unique<hokuyo::Scan>();
   auto left = std::make_unique<hokuyo::Scan>();
   auto right = std::make_unique<hokuyo::Scan>();
@@ -209,6 +294,19 @@ json run_perception_eval(const sim::Scenario& base, const PerceptionEvalOptions&
         }
       }
       ++band->trials;
+      true_face_rays(scene, caster, tine, tine_pose, s.noise, face_all, face_clean);
+      const double sigma = s.noise.range_sigma_m;
+      const perception::LineBound lb = perception::line_fit_bound(face_all, sigma);
+      const perception::LineBound lc = perception::line_fit_bound(face_clean, sigma);
+      band->face_points.push_back(static_cast<double>(face_all.size()));
+      band->clean_points.push_back(static_cast<double>(face_clean.size()));
+      if (std::isfinite(lb.sigma_yaw_rad)) {
+        band->yaw_sigma.push_back(lb.sigma_yaw_rad);
+        band->depth_sigma.push_back(lb.sigma_offset_m);
+      } else {
+        ++band->unbounded;
+      }
+      if (std::isfinite(lc.sigma_yaw_rad)) band->yaw_sigma_clean.push_back(lc.sigma_yaw_rad);
       if (hit) {
         ++tp;
         ++band->detected;
@@ -284,7 +382,16 @@ json run_perception_eval(const sim::Scenario& base, const PerceptionEvalOptions&
                     {"lateral_error_m", percentiles(b.lateral)},
                     {"depth_error_m", percentiles(b.depth)},
                     {"yaw_error_deg", percentiles(b.yaw, 1.0 / kDeg)},
-                    {"width_error_m", percentiles(b.width)}});
+                    {"width_error_m", percentiles(b.width)},
+                    {"bound",
+                     {{"face_points", percentiles(b.face_points)},
+                      {"clean_face_points", percentiles(b.clean_points)},
+                      {"unbounded_trials", b.unbounded},
+                      {"yaw_1_96_sigma_deg", percentiles(b.yaw_sigma, 1.96 / kDeg)},
+                      {"yaw_p95_deg", mixture_p95(b.yaw_sigma) / kDeg},
+                      {"yaw_clean_1_96_sigma_deg", percentiles(b.yaw_sigma_clean, 1.96 / kDeg)},
+                      {"yaw_clean_p95_deg", mixture_p95(b.yaw_sigma_clean) / kDeg},
+                      {"depth_1_96_sigma_m", percentiles(b.depth_sigma, 1.96)}}}});
     }
     p["bands"] = jb;
     p["misses"] = misses;
