@@ -1,7 +1,16 @@
 #!/usr/bin/env bash
 # Installs every Debian 12 package forkliftd needs to build, test and bench-test.
 # Idempotent: packages already present are skipped by apt-get. Needs root (or sudo).
+#   tools/setup.sh                 what building and testing on this machine needs
+#   tools/setup.sh --cross-arm64   also the aarch64 cross toolchain, qemu-user and the :arm64
+#                                  libraries (Debian multiarch) for the aarch64 preset
 set -euo pipefail
+
+SUDO=""
+if [[ $(id -u) -ne 0 ]]; then SUDO=sudo; fi
+
+cross_arm64=0
+if [[ ${1:-} == "--cross-arm64" ]]; then cross_arm64=1; fi
 
 packages=(
   # toolchain
@@ -22,6 +31,18 @@ packages=(
   systemd
 )
 
+if ((cross_arm64)); then
+  if ! dpkg --print-foreign-architectures | grep -qx arm64; then
+    $SUDO dpkg --add-architecture arm64
+  fi
+  packages+=(
+    crossbuild-essential-arm64 qemu-user-static
+    libspdlog-dev:arm64 libfmt-dev:arm64 libtomlplusplus-dev:arm64 libgpiod-dev:arm64
+    libmodbus-dev:arm64 libusb-1.0-0-dev:arm64 libsystemd-dev:arm64 libgtest-dev:arm64
+    libgmock-dev:arm64 libglpk-dev:arm64
+  )
+fi
+
 missing=()
 for p in "${packages[@]}"; do
   if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q 'install ok installed'; then
@@ -34,8 +55,6 @@ if ((${#missing[@]} == 0)); then
   exit 0
 fi
 
-SUDO=""
-if [[ $(id -u) -ne 0 ]]; then SUDO=sudo; fi
 echo "setup: installing ${missing[*]}"
 export DEBIAN_FRONTEND=noninteractive
 $SUDO apt-get update -qq
