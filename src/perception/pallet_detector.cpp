@@ -31,7 +31,8 @@ PalletDetector::PalletDetector(PalletDetectorConfig config)
       fit_pts_(hokuyo::kMaxSteps),
       set_pts_(hokuyo::kMaxSteps),
       voi_steps_(hokuyo::kMaxSteps),
-      residual_(hokuyo::kMaxSteps) {}
+      residual_(hokuyo::kMaxSteps),
+      col_pts_(hokuyo::kMaxSteps) {}
 
 PalletDetection PalletDetector::detect(const hokuyo::Scan& scan, const Voi& voi) {
   const PointSet pts = converter_.convert(scan);
@@ -98,6 +99,67 @@ bool PalletDetector::measure_slots(const Vec2& centre, const Vec2& along, double
   f.slot_width_right = f.far_right - f.near_right;
   f.slot_center_left = 0.5 * (f.far_left + f.near_left);
   f.slot_center_right = -0.5 * (f.far_right + f.near_right);
+  return true;
+}
+
+bool PalletDetector::refit_by_columns(const PalletFeatures& f, Vec2& centre, Vec2& n) {
+  const double sigma = config_.range_sigma_m;
+  Vec2 fn = n;
+  Vec2 fc = centre;
+  for (int pass = 0; pass < 2; ++pass) {
+    const Vec2 u{-fn.y(), fn.x()};
+    std::size_t kept = 0;
+    for (int col = 0; col < 3; ++col) {
+      // Columns split at the slot centres: left of the left slot, between, right of the right.
+      std::size_t k = 0;
+      for (std::size_t i = 0; i < box_count_; ++i) {
+        const Vec2 q = box_pts_[i] - fc;
+        const double s = u.dot(q);
+        const bool in = col == 0   ? s >= f.slot_center_left
+                        : col == 1 ? s > f.slot_center_right && s < f.slot_center_left
+                                   : s <= f.slot_center_right;
+        if (in) residual_[k++] = fn.dot(q);
+      }
+      if (k == 0) return false;
+      // The front: the nearest depth with another return within 4 sigma behind it (in a column
+      // of four or more; with fewer there is no telling an outlier, so the nearest). Then a
+      // trimmed mean from there (the returns within 2.5 sigma, three times): a column's nearest
+      // return sits sigmas in front of its face when the column has many returns.
+      const auto first = residual_.begin();
+      std::sort(first, first + static_cast<std::ptrdiff_t>(k));
+      std::size_t a = 0;
+      if (k >= 4) {
+        while (a + 1 < k && residual_[a + 1] - residual_[a] > 4.0 * sigma) ++a;
+        if (a + 1 >= k) return false;
+      }
+      double face = residual_[a];
+      for (int it = 0; it < 3; ++it) {
+        double sum = 0.0;
+        int cnt = 0;
+        for (std::size_t j = a; j < k && residual_[j] <= face + 2.5 * sigma; ++j) {
+          if (residual_[j] >= face - 2.5 * sigma) sum += residual_[j], ++cnt;
+        }
+        if (cnt == 0) break;
+        face = sum / cnt;
+      }
+      // Keep the column's returns within 2.5 sigma of its face depth.
+      for (std::size_t i = 0; i < box_count_; ++i) {
+        const Vec2 q = box_pts_[i] - fc;
+        const double s = u.dot(q);
+        const bool in = col == 0   ? s >= f.slot_center_left
+                        : col == 1 ? s > f.slot_center_right && s < f.slot_center_left
+                                   : s <= f.slot_center_right;
+        if (in && std::abs(fn.dot(q) - face) <= 2.5 * sigma) col_pts_[kept++] = box_pts_[i];
+      }
+    }
+    const auto fit = line_fit(std::span<const Vec2>(col_pts_.data(), kept));
+    if (kept < 3 || !fit) return false;
+    fn = fit->normal;
+    // The old centre moved onto the new line (the lateral position stays the face ends').
+    fc = fc + fn * fn.dot(fit->midpoint - fc);
+  }
+  n = fn;
+  centre = fc;
   return true;
 }
 
@@ -245,6 +307,9 @@ PalletDetection PalletDetector::detect_edgefind(const PointSet& voi_points, cons
   if (!d.classification.accepted) {
     d.reason = d.classification.rejection.reason;
     return d;
+  }
+  if (config_.refine_face && config_.refit_columns && refit_by_columns(d.features, centre, n)) {
+    u = Vec2{-n.y(), n.x()};
   }
   // Symmetric slots locate the centre independently of the face ends; average both estimates.
   const double shift = config_.refine_face

@@ -40,7 +40,12 @@ struct PalletDetectorConfig {
   double refine_coarse_step_rad = 0.0174533;
   int refine_fine_steps = 4;
   double refine_fine_step_rad = 0.0043633;
-  double range_sigma_m = 0.010;    // the scanner's range noise (UTM-30LX: 10 mm below 10 m)
+  double range_sigma_m = 0.010;  // the scanner's range noise (UTM-30LX: 10 mm below 10 m)
+  // Beyond the paper: once the face is classified, refit the face line on the front of each of
+  // the three block (stringer) columns the slots separate. A column's front face is its nearest
+  // surface; its sides and mixed pixels lie behind it, so only returns within a few sigmas of
+  // the front are kept. The total least squares line through them gives the yaw.
+  bool refit_columns = true;
   bool single_point_slots = true;  // a slot set with one return uses it (nu = 1)
   ClassifierConfig classifier;
   HoughConfig hough;
@@ -94,6 +99,8 @@ class PalletDetector {
   PalletDetection detect_hough(const PointSet& voi_points, const Voi& voi, double increment);
   bool measure_slots(const Vec2& centre, const Vec2& along, double spacing, PalletFeatures& f,
                      const char*& reason);
+  // The column refit (refit_columns); false (and n, c unchanged) when a column has no front.
+  bool refit_by_columns(const PalletFeatures& f, Vec2& centre, Vec2& n);
 
   PalletDetectorConfig config_;
   EdgeWorkspace ws_;
@@ -102,6 +109,7 @@ class PalletDetector {
   std::vector<Vec2> voi_pts_, box_pts_, fit_pts_, set_pts_;
   std::vector<std::uint16_t> voi_steps_;
   std::vector<double> residual_;
+  std::vector<Vec2> col_pts_;
   std::size_t box_count_ = 0;
   std::array<PalletDetection, kMaxDetections> found_{};
   std::size_t found_count_ = 0;

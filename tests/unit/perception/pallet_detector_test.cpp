@@ -88,6 +88,43 @@ TEST(PalletDetector, YawedNoisyPalletsAreFoundWithSmallErrors) {
   EXPECT_GE(found, trials - 2);
 }
 
+// The column refit: on stringer faces at 3-5 m (one or two returns per 35 mm stringer, often
+// mixed, and the stringer sides seen through the slots), the line through each column's front
+// gives a much smaller yaw error than the consensus line over all returns, and a smaller one on
+// the short EPAL face. Same scans for both settings.
+TEST(PalletDetector, ColumnRefitReducesYawErrorOnSparseFaces) {
+  PalletDetectorConfig with, without;
+  without.refit_columns = false;
+  PalletDetector a(with), b(without);
+  std::mt19937_64 rng(12);
+  std::uniform_real_distribution<double> range(3.0, 5.0), yaw(-25.0 * kDeg, 25.0 * kDeg),
+      bearing(-20.0 * kDeg, 20.0 * kDeg);
+  const auto p95 = [](std::vector<double> v) {
+    std::sort(v.begin(), v.end());
+    return v[static_cast<std::size_t>(0.95 * static_cast<double>(v.size() - 1))];
+  };
+  for (const Case& c : {cases()[2], cases()[1]}) {  // gma, epal-short
+    std::vector<double> ea, eb;
+    for (int k = 0; k < 300; ++k) {
+      const double r = range(rng), br = bearing(rng), y = br + yaw(rng);
+      const Vec2 face{r * std::cos(br), r * std::sin(br)};
+      testing::Scene scene;
+      scene.add_pallet(c.model, face, y);
+      const auto scan = testing::render(scene, {}, rng);
+      const auto da = a.detect(*scan, {face.x(), face.y(), 1.0});
+      const auto db = b.detect(*scan, {face.x(), face.y(), 1.0});
+      if (!da.detected || !db.detected) continue;
+      ea.push_back(std::abs(wrap(da.yaw_rad - y)) / kDeg);
+      eb.push_back(std::abs(wrap(db.yaw_rad - y)) / kDeg);
+    }
+    ASSERT_GT(ea.size(), 270u) << c.type;
+    const bool gma = std::string(c.type) == "gma";
+    // Measured here: gma 2.24 -> 1.38 deg, epal-short 1.24 -> 1.01 deg.
+    EXPECT_LT(p95(ea), (gma ? 0.75 : 0.9) * p95(eb)) << c.type << " " << p95(eb);
+    EXPECT_LT(p95(ea), gma ? 1.7 : 1.15) << c.type;
+  }
+}
+
 TEST(PalletDetector, RejectionsNameTheFeatureAndBound) {
   PalletDetector detector;
   std::mt19937_64 rng(3);
