@@ -206,11 +206,11 @@ void read_mast_sensor(TableReader& top, const std::string& path, MastSensorSecti
   }
   TableReader mast(section(top, "mast_sensor"), "mast_sensor", path);
   mast.require("url", out.url);
-  if (out.url != "sim:mast") {
+  if (out.url != "sim:mast" && out.url != "sim:mast-rtu") {
     if (auto url = hal::parse_modbus_url(out.url); !url.ok()) {
       mast.fail(mast.node("url")->source(),
-                fmt::format("'mast_sensor.url' = \"{}\": {} (or \"sim:mast\")", out.url,
-                            url.error().what));
+                fmt::format("'mast_sensor.url' = \"{}\": {} (or \"sim:mast\", \"sim:mast-rtu\")",
+                            out.url, url.error().what));
     }
   }
   mast_sensor::PollerConfig& p = out.poller;

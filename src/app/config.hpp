@@ -94,7 +94,11 @@ struct GpioSection {
 };
 
 // The mast/load sensor module over Modbus: "modbus-tcp://HOST:PORT?unit=1",
-// "modbus-rtu:///dev/ttyUSB0?baud=19200&slave=3" or "sim:mast". Empty = not fitted.
+// "modbus-rtu:///dev/ttyUSB0?baud=19200&slave=3", "sim:mast" (the simulated module over Modbus TCP
+// on loopback) or "sim:mast-rtu" (the same over Modbus RTU on a pty). Empty = not fitted.
+[[nodiscard]] inline bool simulated_mast_sensor(const std::string& url) {
+  return url == "sim:mast" || url == "sim:mast-rtu";
+}
 struct MastSensorSection {
   std::string url;
   mast_sensor::PollerConfig poller;  // rate, attempts, register map, load calibration

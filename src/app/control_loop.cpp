@@ -1,5 +1,6 @@
 #include "app/control_loop.hpp"
 
+#include <array>
 #include <cmath>
 
 namespace forklift::app {
@@ -46,6 +47,41 @@ safety::SpeedMode speed_mode(control::JogMode mode) {
       break;
   }
   return safety::SpeedMode::kTravel;
+}
+
+// One static text per reason and state: the loop never formats a string, yet the log must name
+// the reason. Indexed by safety::Reason (the static_assert keeps them in step with the enum).
+constexpr std::array<const char*, 12> kStoppingText = {
+    "safety: controlled stop (no reason)",
+    "safety: controlled stop (startup)",
+    "safety: controlled stop: vehicle feedback lost",
+    "safety: controlled stop: lidar lost",
+    "safety: controlled stop: command source lost",
+    "safety: controlled stop: loop overruns",
+    "safety: controlled stop: e-stop",
+    "safety: controlled stop: truck e-stop",
+    "safety: controlled stop: operator override",
+    "safety: controlled stop: truck fault",
+    "safety: controlled stop: CAN bus-off",
+    "safety: controlled stop: shutdown"};
+constexpr std::array<const char*, 12> kLatchedText = {
+    "safety: latched (no reason); motion needs forkliftctl reset",
+    "safety: waiting for the first vehicle feedback and the e-stop input",
+    "safety: stopped and latched: vehicle feedback lost; motion needs forkliftctl reset",
+    "safety: stopped and latched: lidar lost; motion needs forkliftctl reset",
+    "safety: stopped and latched: command source lost; motion needs forkliftctl reset",
+    "safety: stopped and latched: loop overruns; motion needs forkliftctl reset",
+    "safety: stopped and latched: e-stop; release it, then forkliftctl reset",
+    "safety: stopped and latched: truck e-stop; release it, then forkliftctl reset",
+    "safety: stopped and latched: operator override; motion needs forkliftctl reset",
+    "safety: stopped and latched: truck fault; motion needs forkliftctl reset",
+    "safety: stopped and latched: CAN bus-off; motion needs forkliftctl reset",
+    "safety: stopped and latched: shutdown"};
+static_assert(static_cast<std::size_t>(safety::Reason::kShutdown) + 1 == kStoppingText.size());
+
+const char* reason_text(const std::array<const char*, 12>& table, safety::Reason reason) {
+  const auto i = static_cast<std::size_t>(reason);
+  return i < table.size() ? table[i] : "safety: unknown reason";
 }
 
 }  // namespace
@@ -144,20 +180,18 @@ void ControlLoop::take_commands(double now_s, bool& reset) {
 }
 
 void ControlLoop::log_transitions(double now_s, const safety::Output& out) {
-  if (out.state != last_state_) {
-    // One static text per state: the loop never formats, and a reason code is a number.
+  // A change of reason while latched (an e-stop seen during the start-up wait) is logged too.
+  if (out.state != last_state_ || out.reason != last_reason_) {
     if (out.state == safety::State::kStopping) {
-      log_.post(now_s, core::LogLevel::kWarn, "safety: controlled stop, reason code {}",
-                out.reason);
+      log_.post(now_s, core::LogLevel::kWarn, reason_text(kStoppingText, out.reason));
     } else if (out.state == safety::State::kLatched) {
-      log_.post(now_s, core::LogLevel::kWarn,
-                "safety: stopped and latched (reason code {}); motion needs forkliftctl reset",
-                out.reason);
+      log_.post(now_s, core::LogLevel::kWarn, reason_text(kLatchedText, out.reason));
     } else {
       log_.post(now_s, core::LogLevel::kInfo, "safety: normal, motion allowed");
     }
+    if (out.state != last_state_) state_since_s_ = now_s;
     last_state_ = out.state;
-    state_since_s_ = now_s;
+    last_reason_ = out.reason;
   }
   const vehicle::Mode mode = link_.feedback().system.mode;
   if (mode != last_mode_) {

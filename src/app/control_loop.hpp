@@ -139,6 +139,7 @@ class ControlLoop {
   int disable_cycles_left_ = 0;
   LoopPhase phase_ = LoopPhase::kRunning;
   safety::State last_state_ = safety::State::kLatched;
+  safety::Reason last_reason_ = safety::Reason::kStartup;
   double state_since_s_ = 0.0;
   bool last_estop_pressed_ = true;
   bool was_engaged_ = false;

@@ -15,7 +15,7 @@ namespace {
 bool any_simulated(const Config& config) {
   if (config.vehicle.can == "sim:truck") return true;
   if (config.gpio.configured && config.gpio.simulated()) return true;
-  if (config.mast_sensor.url == "sim:mast") return true;
+  if (simulated_mast_sensor(config.mast_sensor.url)) return true;
   return std::any_of(config.lidars.begin(), config.lidars.end(),
                      [](const LidarSection& l) { return l.url.rfind("sim:", 0) == 0; });
 }
@@ -52,7 +52,7 @@ void open_gpio(const Config& config, Devices& devices) {
 void open_mast_sensor(const Config& config, Devices& devices) {
   const std::string& url = config.mast_sensor.url;
   if (url.empty()) return;
-  devices.mast_sensor_url = url == "sim:mast" ? devices.sim->mast_sensor_url() : url;
+  devices.mast_sensor_url = simulated_mast_sensor(url) ? devices.sim->mast_sensor_url() : url;
   auto parsed = hal::parse_modbus_url(devices.mast_sensor_url);
   if (!parsed.ok()) {
     throw std::runtime_error("mast sensor " + devices.mast_sensor_url + ": " + parsed.error().what);

@@ -76,14 +76,17 @@ SimWorld::SimWorld(const Config& config)
   estop_closed_reads_low_ = config.gpio.estop_closed_reads_low;
   gpio_.set_input(kEstopLine, !estop_closed_reads_low_);
 
-  if (config.mast_sensor.url == "sim:mast") {
+  if (simulated_mast_sensor(config.mast_sensor.url)) {
     const sim::ForkliftState& start = truck_.state();
     mast_values_.write(sim::mast_values_from(start, 0.0));
     sim::SimMastSensorConfig mast;
     mast.map = config.mast_sensor.poller.map;
     mast.calibration = config.mast_sensor.poller.calibration;
-    auto server = sim::SimMastSensorServer::listen_tcp(
-        mast, [this] { return mast_values_.read(); }, "127.0.0.1", 0);
+    sim::MastValuesSource source = [this] { return mast_values_.read(); };
+    auto server =
+        config.mast_sensor.url == "sim:mast-rtu"
+            ? sim::SimMastSensorServer::open_rtu_pty(mast, std::move(source))
+            : sim::SimMastSensorServer::listen_tcp(mast, std::move(source), "127.0.0.1", 0);
     if (!server.ok()) {
       throw std::runtime_error(std::string("cannot start the simulated mast sensor: ") +
                                server.error().what);
@@ -94,6 +97,9 @@ SimWorld::SimWorld(const Config& config)
 
 std::string SimWorld::mast_sensor_url() const {
   if (!mast_sensor_) return "";
+  if (!mast_sensor_->pty_path().empty()) {
+    return "modbus-rtu://" + mast_sensor_->pty_path() + "?baud=19200&slave=1";
+  }
   return "modbus-tcp://127.0.0.1:" + std::to_string(mast_sensor_->port()) + "?unit=1";
 }
 

@@ -50,7 +50,8 @@ class SimWorld {
   static constexpr std::size_t kBeaconLine = 2;
   static constexpr std::size_t kHornLine = 3;
   hal::FakeGpioChip& gpio() { return gpio_; }
-  // The simulated mast/load sensor as a Modbus TCP URL on loopback; "" when not configured.
+  // The simulated mast/load sensor's URL: Modbus TCP on loopback (sim:mast) or Modbus RTU on the
+  // pty's slave side (sim:mast-rtu); "" when not configured.
   [[nodiscard]] std::string mast_sensor_url() const;
 
   void start();

@@ -406,7 +406,8 @@ TEST_F(DaemonProcess, MastSensorSilentInhibitsTheMastAndLimitsToCrawl) {
   start_daemon(sim_config(), "30s");
   const json up = wait_for(
       [](const json& s) {
-        return s["vehicle"]["mode"] == "ACTIVE" && s["devices"]["mast_sensor"]["fresh"] == true;
+        const json& m = s["devices"]["mast_sensor"];
+        return s["vehicle"]["mode"] == "ACTIVE" && m.is_object() && m["fresh"] == true;
       },
       3.0);
   ASSERT_EQ(up["devices"]["mast_sensor"]["fresh"], true);
@@ -431,6 +432,32 @@ TEST_F(DaemonProcess, MastSensorSilentInhibitsTheMastAndLimitsToCrawl) {
   const json back =
       wait_for([](const json& s) { return s["safety"]["mast_inhibited"] == false; }, 3.0);
   EXPECT_FALSE(back["safety"]["mast_inhibited"].get<bool>());
+}
+
+// The same daemon with the simulated mast sensor on Modbus RTU over a pty (sim:mast-rtu): the
+// libmodbus RTU client opens the pty's slave side as it would /dev/ttyUSB0.
+TEST_F(DaemonProcess, MastSensorOverRtuOnAPty) {
+  fs::path config = sim_config();
+  std::string text = slurp(config);
+  const std::string from = "url = \"sim:mast\"";
+  text.replace(text.find(from), from.size(), "url = \"sim:mast-rtu\"");
+  std::ofstream(config) << text;
+  start_daemon(config, "20s");
+  const json up = wait_for(
+      [](const json& s) {
+        const json& m = s["devices"]["mast_sensor"];  // null until the loop's first status
+        return m.is_object() && m["fresh"] == true && m["cycles"].get<int>() >= 10;
+      },
+      3.0);
+  const json& m = up["devices"]["mast_sensor"];
+  EXPECT_EQ(m["url"].get<std::string>().rfind("modbus-rtu:///dev/pts/", 0), 0U) << m.dump();
+  EXPECT_EQ(m["fresh"], true);
+  EXPECT_GE(m["cycles"].get<int>(), 10);
+  EXPECT_EQ(m["crc_errors"], 0);
+  EXPECT_NEAR(m["lift_height_m"].get<double>(), up["sim"]["truck"]["mast_height_m"].get<double>(),
+              0.002);
+  EXPECT_EQ(up["safety"]["state"], "normal");
+  EXPECT_FALSE(up["safety"]["mast_inhibited"].get<bool>());
 }
 
 // Type=notify: READY once the loop runs, WATCHDOG while it runs, STOPPING at the end; plain log

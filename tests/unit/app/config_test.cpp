@@ -240,6 +240,8 @@ tare_pressure_bar = 12.5
   EXPECT_DOUBLE_EQ(p.calibration.tare_pressure_bar, 12.5);
 
   const std::string head = "[vehicle]\ncan = \"sim:truck\"\n[mast_sensor]\n";
+  EXPECT_EQ(parse_config(head + "url = \"sim:mast-rtu\"\n", "test.toml").mast_sensor.url,
+            "sim:mast-rtu");
   const std::string e = error_of(head + "url = \"modbus-udp://x\"\n");
   EXPECT_EQ(e.rfind("test.toml:4:7: error: 'mast_sensor.url' = \"modbus-udp://x\": ", 0), 0U) << e;
   EXPECT_EQ(error_of(head + "url = \"sim:mast\"\n[mast_sensor.registers]\ncount = 2\nstatus = 3\n"),
