@@ -13,7 +13,7 @@ std::vector<PalletTypeSpec> ClassifierConfig::default_types() {
       // EPAL short face: 800 mm, openings 227.5 mm, centres +-186.25 mm.
       {"epal-short", {0.800, 0.72, 0.88}, {0.2275, 0.16, 0.30}, {0.18625, 0.14, 0.24}},
       // GMA 48x40 in, 40 in face: 1016 mm, three 35 mm stringers, openings about 455 mm.
-      {"gma", {1.016, 0.94, 1.10}, {0.4555, 0.38, 0.53}, {0.24525, 0.19, 0.30}},
+      {"gma", {1.016, 0.94, 1.10}, {0.4555, 0.38, 0.53}, {0.24525, 0.19, 0.30}, false, true},
       // Other block pallets (ISO 6780 sizes, pockets 0.24-0.44 m).
       {"block", {1.10, 0.88, 1.55}, {0.34, 0.20, 0.50}, {0.30, 0.14, 0.50}, true},
   };

@@ -23,6 +23,9 @@ struct PalletTypeSpec {
   FeatureBound slot_width;   // m, each slot
   FeatureBound slot_center;  // m, |offset| of each slot centre from the face centre
   bool generic = false;      // a catch-all window: chosen only when no specific type accepts
+  // A stringer face: narrow stringers whose long sides run into the pallet behind each face
+  // column (seen through the slots); the detector then refits the face on the columns' fronts.
+  bool stringer = false;
 };
 
 struct ClassifierConfig {

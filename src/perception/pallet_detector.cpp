@@ -192,7 +192,7 @@ PalletDetection PalletDetector::detect_edgefind(const PointSet& voi_points, cons
     }
   }
   d.face_points = box_count_;
-  if (box_count_ < config_.min_points) {
+  if (box_count_ < config_.min_face_points) {
     d.reason = kFewFacePoints;
     return d;
   }
@@ -259,7 +259,8 @@ PalletDetection PalletDetector::detect_edgefind(const PointSet& voi_points, cons
     search(best_theta, config_.refine_fine_step_rad, config_.refine_fine_steps);
     // Total least squares on the returns near that line, narrowing from 3 to 2.5 sigmas.
     Vec2 fn{std::cos(best_theta), std::sin(best_theta)};
-    Vec2 fm = fn * best_rho + u * u.dot(c0);
+    // The point of that line nearest EDGEFIND's midpoint.
+    Vec2 fm = c0 - fn * (fn.dot(c0) - best_rho);
     for (const double sigmas : {3.0, 2.5}) {
       const double tol = std::max(sigmas * config_.range_sigma_m, 0.005);
       std::size_t k = 0;
@@ -267,7 +268,7 @@ PalletDetection PalletDetector::detect_edgefind(const PointSet& voi_points, cons
         if (std::abs(fn.dot(p - fm)) <= tol) box_pts_[k++] = p;
       }
       auto refit = line_fit(std::span<const Vec2>(box_pts_.data(), k));
-      if (k < config_.min_points || !refit) break;
+      if (k < config_.min_face_points || !refit) break;
       fn = refit->normal;
       fm = refit->midpoint;
     }
@@ -308,7 +309,10 @@ PalletDetection PalletDetector::detect_edgefind(const PointSet& voi_points, cons
     d.reason = d.classification.rejection.reason;
     return d;
   }
-  if (config_.refine_face && config_.refit_columns && refit_by_columns(d.features, centre, n)) {
+  const bool stringer =
+      config_.classifier.types[static_cast<std::size_t>(d.classification.type_index)].stringer;
+  if (config_.refine_face && config_.refit_columns && stringer &&
+      refit_by_columns(d.features, centre, n)) {
     u = Vec2{-n.y(), n.x()};
   }
   // Symmetric slots locate the centre independently of the face ends; average both estimates.
@@ -404,14 +408,11 @@ std::span<const PalletDetection> PalletDetector::detect_all_points(const PointSe
     bool merged = false;
     for (std::size_t j = 0; j < found_count_; ++j) {
       PalletDetection& other = found_[j];
-      if (std::hypot(other.x_m - det.x_m, other.y_m - det.y_m) < config_.merge_distance_m) {
-        if (det.classification.score < other.classification.score) other = det;
-        merged = true;
-        break;
-      }
-      // Structure inside a pallet (stringer notches, block rows seen through the slots) can look
+      // Structure inside a pallet (stringer sides, block rows seen through the slots) can look
       // like a face behind the real one: a "face" within the footprint of a nearer one is the
-      // same pallet, and the nearer face is the one the tines enter.
+      // same pallet, and the nearer face is the one the tines enter. This comes first: such a
+      // face can be closer than merge_distance_m (the stringer sides 0.35 m in on a GMA) and
+      // then must not win on typicality.
       const PalletDetection& front =
           std::hypot(det.x_m, det.y_m) < std::hypot(other.x_m, other.y_m) ? det : other;
       const PalletDetection& back = &front == &det ? other : det;
@@ -419,8 +420,15 @@ std::span<const PalletDetection> PalletDetector::detect_all_points(const PointSe
       const Vec2 e{back.x_m - front.x_m, back.y_m - front.y_m};
       const double depth = n.dot(e);
       const double lateral = std::abs(n.x() * e.y() - n.y() * e.x());
-      if (depth > 0.0 && depth < config_.max_pallet_depth_m && lateral < 0.5 * front.width_m) {
+      // Two estimates of one face differ by far less than half the box depth.
+      if (depth > 0.5 * config_.box_depth_m && depth < config_.max_pallet_depth_m &&
+          lateral < 0.5 * front.width_m) {
         if (&front == &det) other = det;
+        merged = true;
+        break;
+      }
+      if (std::hypot(other.x_m - det.x_m, other.y_m - det.y_m) < config_.merge_distance_m) {
+        if (det.classification.score < other.classification.score) other = det;
         merged = true;
         break;
       }

@@ -30,7 +30,11 @@ struct PalletDetectorConfig {
   double box_margin_m = 0.08;         // box extends this far past each end of the edge
   double slot_probe_offset_m = 0.25;  // the slot origins, left and right of the face centre
   double slot_nu = 1.0;               // DISTFIND's nu for the four slot point sets
-  std::size_t min_points = 5;         // fewer points than this in the VOI or the box: no candidate
+  std::size_t min_points = 5;         // fewer points than this in the VOI: no candidate
+  // Fewer returns than this on the face (the box, and the face line's refit): no candidate. A
+  // face of three blocks or stringers needs at least one return on each; at 5-8 m a 35 mm
+  // stringer gives one.
+  std::size_t min_face_points = 3;
   // Beyond the paper: refit the face line by total least squares over the box points (with one
   // round of residual trimming) and take the width from the extreme face returns, corrected by
   // half a point spacing at each end; slot edges are corrected for DISTFIND's (nu/2)-spacing pull.
@@ -41,10 +45,11 @@ struct PalletDetectorConfig {
   int refine_fine_steps = 4;
   double refine_fine_step_rad = 0.0043633;
   double range_sigma_m = 0.010;  // the scanner's range noise (UTM-30LX: 10 mm below 10 m)
-  // Beyond the paper: once the face is classified, refit the face line on the front of each of
-  // the three block (stringer) columns the slots separate. A column's front face is its nearest
-  // surface; its sides and mixed pixels lie behind it, so only returns within a few sigmas of
-  // the front are kept. The total least squares line through them gives the yaw.
+  // Beyond the paper: once a face is classified as a stringer type (PalletTypeSpec::stringer),
+  // refit the face line on the front of each of the three stringer columns the slots separate.
+  // A column's front face is its nearest surface; its long side and mixed pixels lie behind it,
+  // so only returns within a few sigmas of the front are kept. The total least squares line
+  // through them gives the yaw. (On block faces it measured no better than the refit above.)
   bool refit_columns = true;
   bool single_point_slots = true;  // a slot set with one return uses it (nu = 1)
   ClassifierConfig classifier;

@@ -90,9 +90,9 @@ TEST(PalletDetector, YawedNoisyPalletsAreFoundWithSmallErrors) {
 
 // The column refit: on stringer faces at 3-5 m (one or two returns per 35 mm stringer, often
 // mixed, and the stringer sides seen through the slots), the line through each column's front
-// gives a much smaller yaw error than the consensus line over all returns, and a smaller one on
-// the short EPAL face. Same scans for both settings.
-TEST(PalletDetector, ColumnRefitReducesYawErrorOnSparseFaces) {
+// gives a much smaller yaw error than the consensus line over all returns. Block faces do not use
+// it, so their results are the same. Same scans for both settings.
+TEST(PalletDetector, ColumnRefitReducesYawErrorOnStringerFaces) {
   PalletDetectorConfig with, without;
   without.refit_columns = false;
   PalletDetector a(with), b(without);
@@ -105,6 +105,7 @@ TEST(PalletDetector, ColumnRefitReducesYawErrorOnSparseFaces) {
   };
   for (const Case& c : {cases()[2], cases()[1]}) {  // gma, epal-short
     std::vector<double> ea, eb;
+    const bool gma = std::string(c.type) == "gma";
     for (int k = 0; k < 300; ++k) {
       const double r = range(rng), br = bearing(rng), y = br + yaw(rng);
       const Vec2 face{r * std::cos(br), r * std::sin(br)};
@@ -116,12 +117,16 @@ TEST(PalletDetector, ColumnRefitReducesYawErrorOnSparseFaces) {
       if (!da.detected || !db.detected) continue;
       ea.push_back(std::abs(wrap(da.yaw_rad - y)) / kDeg);
       eb.push_back(std::abs(wrap(db.yaw_rad - y)) / kDeg);
+      if (!gma) {
+        EXPECT_EQ(da.yaw_rad, db.yaw_rad) << c.type;
+      }
     }
     ASSERT_GT(ea.size(), 270u) << c.type;
-    const bool gma = std::string(c.type) == "gma";
-    // Measured here: gma 2.24 -> 1.38 deg, epal-short 1.24 -> 1.01 deg.
-    EXPECT_LT(p95(ea), (gma ? 0.75 : 0.9) * p95(eb)) << c.type << " " << p95(eb);
-    EXPECT_LT(p95(ea), gma ? 1.7 : 1.15) << c.type;
+    if (gma) {
+      // Measured here: 2.1 deg without, 1.4 deg with.
+      EXPECT_LT(p95(ea), 0.75 * p95(eb)) << p95(eb);
+      EXPECT_LT(p95(ea), 1.7);
+    }
   }
 }
 
@@ -177,6 +182,54 @@ TEST(PalletDetector, FindsPalletsWithoutAVolumeOfInterest) {
     EXPECT_NEAR(d.x_m, epal ? 3.0 : 4.0, 0.05);
     EXPECT_NEAR(d.y_m, epal ? 1.2 : -1.5, 0.05);
   }
+}
+
+// Without a VOI a GMA's stringer sides can line up into a "face" 0.3-0.4 m behind the real one,
+// closer than the merge distance: the nearer face must win, not the more typical one.
+TEST(PalletDetector, WithoutAVolumeOfInterestTheNearerFaceOfAGmaWins) {
+  PalletDetector detector;
+  std::mt19937_64 rng(14);
+  std::uniform_real_distribution<double> range(3.0, 5.0), yaw(-25.0 * kDeg, 25.0 * kDeg),
+      bearing(-20.0 * kDeg, 20.0 * kDeg);
+  int found = 0, false_positive = 0;
+  const int trials = 100;
+  for (int k = 0; k < trials; ++k) {
+    const double r = range(rng), b = bearing(rng), y = b + yaw(rng);
+    const Vec2 face{r * std::cos(b), r * std::sin(b)};
+    testing::Scene scene;
+    scene.add_pallet(testing::gma(), face, y);
+    const auto scan = testing::render(scene, {}, rng);
+    bool hit = false;
+    for (const auto& d : detector.detect_all(*scan)) {
+      const bool here = std::hypot(d.x_m - face.x(), d.y_m - face.y()) < 0.1;
+      hit = hit || here;
+      false_positive += here ? 0 : 1;
+    }
+    found += hit ? 1 : 0;
+  }
+  EXPECT_GE(found, trials - 2);
+  EXPECT_EQ(false_positive, 0);
+}
+
+// Sparse faces at 6-8 m (one return per GMA stringer): the face line found by the consensus
+// search is used even when too few returns remain for its least squares refit.
+TEST(PalletDetector, FindsSparseStringerFacesAtRange) {
+  PalletDetector detector;
+  std::mt19937_64 rng(15);
+  std::uniform_real_distribution<double> range(6.0, 8.0), yaw(-25.0 * kDeg, 25.0 * kDeg),
+      bearing(-20.0 * kDeg, 20.0 * kDeg);
+  int found = 0;
+  const int trials = 200;
+  for (int k = 0; k < trials; ++k) {
+    const double r = range(rng), b = bearing(rng), y = b + yaw(rng);
+    const Vec2 face{r * std::cos(b), r * std::sin(b)};
+    testing::Scene scene;
+    scene.add_pallet(testing::gma(), face, y);
+    const auto scan = testing::render(scene, {}, rng);
+    const auto d = detector.detect(*scan, {face.x(), face.y(), 1.0});
+    found += d.detected && std::hypot(d.x_m - face.x(), d.y_m - face.y()) < 0.1 ? 1 : 0;
+  }
+  EXPECT_GE(found, 160);  // 194 of 200 here (146 when the refit lost the line, see the doc)
 }
 
 TEST(PalletDetector, HoughEstimatorFindsTheSameFace) {
