@@ -46,7 +46,9 @@ struct Band {
   // Cramér-Rao bounds (sigma) from the true rays on the front face: all of them, and only those
   // away from depth edges (no possible mixed pixel); the face-point counts.
   std::vector<double> yaw_sigma, yaw_sigma_clean, depth_sigma, face_points, clean_points;
-  int unbounded = 0;  // trials with fewer than two distinct face points
+  int unbounded = 0;          // trials with fewer than two distinct face points
+  int all_columns_hit = 0;    // trials in which each of the three face columns has a ray
+  int all_columns_clean = 0;  // trials in which each of the three face columns has a clean ray
 };
 
 // The p95 of |e| when each trial's error is N(0, sigma_k^2): solves mean_k erf(x / (sigma_k
@@ -73,9 +75,11 @@ double mixture_p95(const std::vector<double>& sigma) {
 void true_face_rays(const sim::Scene& scene, const sim::RayCaster& caster,
                     const sim::LidarModel& lidar, const Eigen::Isometry3d& nominal_pose,
                     const sim::NoiseSpec& noise, std::vector<perception::FaceRay>& all,
-                    std::vector<perception::FaceRay>& clean) {
+                    std::vector<perception::FaceRay>& clean, int& columns, int& clean_columns) {
   all.clear();
   clean.clear();
+  columns = 0;
+  clean_columns = 0;
   const sim::SceneObject* pallet = nullptr;
   int pallet_index = -1;
   for (std::size_t i = 0; i < scene.objects.size(); ++i) {
@@ -93,6 +97,7 @@ void true_face_rays(const sim::Scene& scene, const sim::RayCaster& caster,
   std::vector<double> range;
   std::vector<perception::FaceRay> ray_on;
   std::vector<bool> on_face;
+  std::vector<int> part_of;
   for (int step = g.amin; step <= g.amax; ++step) {
     const double a = g.angle_of_step(step);
     const sim::Ray ray{pose.translation(),
@@ -114,17 +119,29 @@ void true_face_rays(const sim::Scene& scene, const sim::RayCaster& caster,
     }
     on_face.push_back(face);
     ray_on.push_back(fr);
+    part_of.push_back(face ? hit.part : -1);
   }
+  // The face columns (block or stringer parts) with a ray, and with a clean ray.
+  std::vector<int> parts_hit, parts_clean;
+  const auto add = [](std::vector<int>& parts, int part) {
+    if (std::find(parts.begin(), parts.end(), part) == parts.end()) parts.push_back(part);
+  };
   for (std::size_t i = 0; i < range.size(); ++i) {
     if (!on_face[i]) continue;
     all.push_back(ray_on[i]);
+    add(parts_hit, part_of[i]);
     bool edge = false;
     for (std::size_t j : {i - 1, i + 1}) {  // i - 1 wraps to a huge index at i = 0
       if (j >= range.size() || !std::isfinite(range[j])) continue;
       if (std::abs(range[j] - range[i]) >= noise.mixed_pixel_min_jump_m) edge = true;
     }
-    if (!edge) clean.push_back(ray_on[i]);
+    if (!edge) {
+      clean.push_back(ray_on[i]);
+      add(parts_clean, part_of[i]);
+    }
   }
+  columns = static_cast<int>(parts_hit.size());
+  clean_columns = static_cast<int>(parts_clean.size());
 }
 
 void set_pallet_type(sim::PalletSpec& p, const std::string& type) {
@@ -294,7 +311,11 @@ json run_perception_eval(const sim::Scenario& base, const PerceptionEvalOptions&
         }
       }
       ++band->trials;
-      true_face_rays(scene, caster, tine, tine_pose, s.noise, face_all, face_clean);
+      int columns = 0, clean_columns = 0;
+      true_face_rays(scene, caster, tine, tine_pose, s.noise, face_all, face_clean, columns,
+                     clean_columns);
+      band->all_columns_hit += columns >= 3 ? 1 : 0;
+      band->all_columns_clean += clean_columns >= 3 ? 1 : 0;
       const double sigma = s.noise.range_sigma_m;
       const perception::LineBound lb = perception::line_fit_bound(face_all, sigma);
       const perception::LineBound lc = perception::line_fit_bound(face_clean, sigma);
@@ -375,23 +396,26 @@ json run_perception_eval(const sim::Scenario& base, const PerceptionEvalOptions&
     json jb = json::array();
     for (const Band& b : bands) {
       if (b.trials == 0) continue;
-      jb.push_back({{"range_m", {b.lo, b.hi}},
-                    {"trials", b.trials},
-                    {"detected", b.detected},
-                    {"detection_rate", static_cast<double>(b.detected) / b.trials},
-                    {"lateral_error_m", percentiles(b.lateral)},
-                    {"depth_error_m", percentiles(b.depth)},
-                    {"yaw_error_deg", percentiles(b.yaw, 1.0 / kDeg)},
-                    {"width_error_m", percentiles(b.width)},
-                    {"bound",
-                     {{"face_points", percentiles(b.face_points)},
-                      {"clean_face_points", percentiles(b.clean_points)},
-                      {"unbounded_trials", b.unbounded},
-                      {"yaw_1_96_sigma_deg", percentiles(b.yaw_sigma, 1.96 / kDeg)},
-                      {"yaw_p95_deg", mixture_p95(b.yaw_sigma) / kDeg},
-                      {"yaw_clean_1_96_sigma_deg", percentiles(b.yaw_sigma_clean, 1.96 / kDeg)},
-                      {"yaw_clean_p95_deg", mixture_p95(b.yaw_sigma_clean) / kDeg},
-                      {"depth_1_96_sigma_m", percentiles(b.depth_sigma, 1.96)}}}});
+      jb.push_back(
+          {{"range_m", {b.lo, b.hi}},
+           {"trials", b.trials},
+           {"detected", b.detected},
+           {"detection_rate", static_cast<double>(b.detected) / b.trials},
+           {"lateral_error_m", percentiles(b.lateral)},
+           {"depth_error_m", percentiles(b.depth)},
+           {"yaw_error_deg", percentiles(b.yaw, 1.0 / kDeg)},
+           {"width_error_m", percentiles(b.width)},
+           {"bound",
+            {{"face_points", percentiles(b.face_points)},
+             {"clean_face_points", percentiles(b.clean_points)},
+             {"unbounded_trials", b.unbounded},
+             {"all_columns_hit_rate", static_cast<double>(b.all_columns_hit) / b.trials},
+             {"all_columns_clean_rate", static_cast<double>(b.all_columns_clean) / b.trials},
+             {"yaw_1_96_sigma_deg", percentiles(b.yaw_sigma, 1.96 / kDeg)},
+             {"yaw_p95_deg", mixture_p95(b.yaw_sigma) / kDeg},
+             {"yaw_clean_1_96_sigma_deg", percentiles(b.yaw_sigma_clean, 1.96 / kDeg)},
+             {"yaw_clean_p95_deg", mixture_p95(b.yaw_sigma_clean) / kDeg},
+             {"depth_1_96_sigma_m", percentiles(b.depth_sigma, 1.96)}}}});
     }
     p["bands"] = jb;
     p["misses"] = misses;

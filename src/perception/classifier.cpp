@@ -82,16 +82,21 @@ Classification classify(const PalletFeatures& f, const ClassifierConfig& config)
                            f.slot_width_right, config.slot_width.min, config.slot_width.max);
     return out;
   }
+  const double q = config.widen_by_spacing && std::isfinite(f.spacing_m) && f.spacing_m > 0.0
+                       ? f.spacing_m
+                       : 0.0;
+  const double max_asym = std::hypot(config.max_slot_asymmetry_m, q);
   const double asym = f.slot_center_left + f.slot_center_right;
-  if (!(std::abs(asym) <= config.max_slot_asymmetry_m)) {
-    out.rejection = reject("slot asymmetry", "slots not symmetric", kAny, asym,
-                           -config.max_slot_asymmetry_m, config.max_slot_asymmetry_m);
+  if (!(std::abs(asym) <= max_asym)) {
+    out.rejection =
+        reject("slot asymmetry", "slots not symmetric", kAny, asym, -max_asym, max_asym);
     return out;
   }
+  const double max_dw = std::hypot(config.max_slot_width_difference_m, q);
   const double dw = f.slot_width_left - f.slot_width_right;
-  if (!(std::abs(dw) <= config.max_slot_width_difference_m)) {
-    out.rejection = reject("slot width difference", "slot widths differ", kAny, dw,
-                           -config.max_slot_width_difference_m, config.max_slot_width_difference_m);
+  if (!(std::abs(dw) <= max_dw)) {
+    out.rejection =
+        reject("slot width difference", "slot widths differ", kAny, dw, -max_dw, max_dw);
     return out;
   }
   // Stage 2: the most typical type that accepts every feature. If none does, report the type that

@@ -35,6 +35,11 @@ struct ClassifierConfig {
   FeatureBound slot_width{0.35, 0.15, 0.60};
   double max_slot_asymmetry_m = 0.05;         // |x_left + x_right| (x_right is negative)
   double max_slot_width_difference_m = 0.06;  // |w_left - w_right|
+  // Both consistency bounds grow with the scan's resolution on the face: every slot edge and face
+  // end is known to within one point spacing (the bracket of the last return on a block and the
+  // first ray past it), so the asymmetry and the width difference (sums of four such errors)
+  // carry about one spacing at 2 sigma. The bound used is hypot(bound, spacing_m).
+  bool widen_by_spacing = true;
   // Stage 2: which type. Defaults from EN 13698-1, the GMA 48x40 and commercial windows
   // (docs/perception.md); widen them, never tighten them to one simulator.
   std::vector<PalletTypeSpec> types = default_types();
@@ -53,6 +58,7 @@ struct PalletFeatures {
   double slot_width_right = 0.0;
   double slot_center_left = 0.0;   // signed offset along the face, positive = left
   double slot_center_right = 0.0;  // negative
+  double spacing_m = 0.0;          // point spacing along the face at its centre (0: unknown)
 };
 
 struct Rejection {

@@ -303,6 +303,7 @@ PalletDetection PalletDetector::detect_edgefind(const PointSet& voi_points, cons
     width = hi - lo + spacing;
   }
   d.features.face_width = width;
+  d.features.spacing_m = spacing;
   if (!measure_slots(centre, u, spacing, d.features, d.reason)) return d;
   d.classification = classify(d.features, config_.classifier);
   if (!d.classification.accepted) {

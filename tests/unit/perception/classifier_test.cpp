@@ -66,6 +66,30 @@ TEST(Classifier, StageOneRejectionsNameFeatureAndBound) {
   EXPECT_STREQ(classify(f, config).rejection.feature, "left slot width");
 }
 
+// The consistency bounds grow with the point spacing on the face: hypot(bound, spacing).
+TEST(Classifier, ConsistencyBoundsWidenWithThePointSpacing) {
+  const ClassifierConfig config;  // asymmetry 0.05, width difference 0.06
+  PalletFeatures f = features(1.2, 0.3825, 0.26375);
+  f.slot_center_left += 0.065;  // asymmetry 0.065
+  f.far_left += 0.065, f.near_left += 0.065;
+  EXPECT_STREQ(classify(f, config).rejection.reason, "slots not symmetric");
+  f.spacing_m = 0.035;  // 8 m: hypot(0.05, 0.035) = 0.061, still out
+  auto c = classify(f, config);
+  EXPECT_STREQ(c.rejection.reason, "slots not symmetric");
+  EXPECT_NEAR(c.rejection.max, std::hypot(0.05, 0.035), 1e-12);
+  f.spacing_m = 0.045;  // hypot(0.05, 0.045) = 0.0673
+  EXPECT_TRUE(classify(f, config).accepted);
+  ClassifierConfig fixed;
+  fixed.widen_by_spacing = false;
+  EXPECT_FALSE(classify(f, fixed).accepted);
+  // Slot widths 0.07 apart: out at spacing 0 (bound 0.06), in at 0.04 (bound 0.0721).
+  PalletFeatures w = features(1.2, 0.3825, 0.26375);
+  w.slot_width_left += 0.035, w.slot_width_right -= 0.035;
+  EXPECT_STREQ(classify(w, config).rejection.reason, "slot widths differ");
+  w.spacing_m = 0.04;
+  EXPECT_TRUE(classify(w, config).accepted);
+}
+
 TEST(Classifier, StageTwoReportsTheTypeThatGotFurthest) {
   ClassifierConfig config;
   config.types = {{"epal-long", {1.2, 1.15, 1.25}, {0.38, 0.33, 0.43}, {0.26, 0.23, 0.29}}};
