@@ -36,7 +36,7 @@ if ((cross_arm64)); then
     $SUDO dpkg --add-architecture arm64
   fi
   packages+=(
-    crossbuild-essential-arm64 qemu-user-static
+    crossbuild-essential-arm64 qemu-user-static pkgconf:arm64
     libspdlog-dev:arm64 libfmt-dev:arm64 libtomlplusplus-dev:arm64 libgpiod-dev:arm64
     libmodbus-dev:arm64 libusb-1.0-0-dev:arm64 libsystemd-dev:arm64 libgtest-dev:arm64
     libgmock-dev:arm64 libglpk-dev:arm64
