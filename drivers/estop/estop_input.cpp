@@ -28,6 +28,12 @@ const EstopStatus& EstopInput::update(double now_s) {
     const bool closed =
         config_.polarity == ChainPolarity::kClosedReadsHigh ? level.value() : !level.value();
     status_.raw_pressed = !closed;
+    // Open and closed again since the last sample: the chain was open, however briefly.
+    const Result<std::size_t> edges = lines_.take_edges(config_.line);
+    if (closed && edges.ok() && edges.value() >= 2) {
+      status_.raw_pressed = true;
+      ++status_.pulses;
+    }
   } else {
     ++status_.read_errors;
     status_.raw_pressed = true;

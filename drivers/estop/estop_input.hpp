@@ -8,6 +8,10 @@
 // first sample), releasing only after the chain stayed closed for `release_s`, so a contact
 // bouncing while it is being released cannot produce a released state early. A failed read counts
 // as pressed. The state starts pressed: nothing is released until a read has shown it.
+//
+// Between two samples the chain may open and close again (a loose wire, a button slapped and
+// pulled): with edge events on the line (gpiod URL option edges=both), two or more edges since
+// the last sample count that sample as pressed even though the line reads closed again.
 #include <cstddef>
 #include <cstdint>
 #include <limits>
@@ -57,6 +61,7 @@ struct EstopStatus {
   double changed_at_s = std::numeric_limits<double>::quiet_NaN();
   std::uint64_t read_errors = 0;
   std::uint64_t presses = 0;  // debounced released -> pressed transitions
+  std::uint64_t pulses = 0;   // samples taken as pressed for edges seen between samples
 };
 
 class EstopInput {

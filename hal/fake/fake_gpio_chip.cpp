@@ -21,7 +21,15 @@ Result<void> FakeGpioChip::write(std::size_t index, bool value) {
 }
 
 void FakeGpioChip::set_input(std::size_t index, bool value) {
-  if (index < count_) lines_[index].input.store(value, std::memory_order_release);
+  if (index >= count_) return;
+  if (lines_[index].input.exchange(value, std::memory_order_acq_rel) != value) {
+    lines_[index].edges.fetch_add(1, std::memory_order_acq_rel);
+  }
+}
+
+Result<std::size_t> FakeGpioChip::take_edges(std::size_t index) {
+  if (index >= count_) return Error{ErrorCode::kInvalidArgument, 0, "gpio line index out of range"};
+  return lines_[index].edges.exchange(0, std::memory_order_acq_rel);
 }
 
 bool FakeGpioChip::output(std::size_t index) const {

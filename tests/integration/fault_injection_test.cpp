@@ -275,6 +275,20 @@ TEST_F(FaultInjection, EstopPressedZeroSpeedNextTickRelayDroppedLatchedUntilRese
   EXPECT_EQ(truck_.status().mode, vehicle::Mode::kActive);
 }
 
+// The chain opens and closes again between two ticks (a loose wire): still an e-stop.
+TEST_F(FaultInjection, EstopPulseShorterThanATickLatches) {
+  start();
+  drive(0.5);
+  press_estop(true);
+  press_estop(false);
+  run(kTick);
+  EXPECT_EQ(status().safety_reason, safety::Reason::kEstop);
+  EXPECT_EQ(status().io.estop.pulses, 1U);
+  EXPECT_DOUBLE_EQ(status().sent.drive.speed_mps, 0.0);
+  run(1.0);
+  EXPECT_EQ(status().safety_state, safety::State::kLatched);
+}
+
 TEST_F(FaultInjection, EstopBounceOnReleaseDoesNotCountAsReleased) {
   start();
   drive(0.5);

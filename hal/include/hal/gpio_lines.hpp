@@ -14,6 +14,11 @@ class GpioLines {
   virtual Result<bool> read(std::size_t index) = 0;
   virtual Result<void> write(std::size_t index, bool value) = 0;
   [[nodiscard]] virtual std::size_t size() const = 0;
+  // Inputs with edge events: how many edges arrived since the last call, without waiting, so a
+  // pulse shorter than the reader's period is still seen. kNotSupported where there are none.
+  virtual Result<std::size_t> take_edges(std::size_t /*index*/) {
+    return Error{ErrorCode::kNotSupported, 0, "this GPIO line has no edge events"};
+  }
 };
 
 }  // namespace forklift::hal

@@ -77,6 +77,45 @@ TEST_F(EstopInputTest, ClosedChainReleasesAfterDebounceThenOpenChainPressesOnNex
   EXPECT_EQ(s.presses, 1u);
 }
 
+TEST_F(EstopInputTest, PulseBetweenTwoSamplesIsAPress) {
+  EstopInput in(chip, EstopConfig{2, ChainPolarity::kClosedReadsHigh, {0.0, 0.05}});
+  chip.set_input(2, true);
+  while (tick(in).pressed) {
+  }
+  // Open and closed again within one sample period: the line reads closed at the next sample.
+  chip.set_input(2, false);
+  chip.set_input(2, true);
+  const EstopStatus& s = tick(in);
+  EXPECT_TRUE(s.raw_pressed);
+  EXPECT_TRUE(s.pressed);
+  EXPECT_EQ(s.presses, 1u);
+  EXPECT_EQ(s.pulses, 1u);
+  // A plain release is one edge and is not a pulse; the release hold then runs as usual.
+  int ticks = 0;
+  while (tick(in).pressed) ++ticks;
+  EXPECT_EQ(ticks, 5);
+  EXPECT_EQ(in.status().pulses, 1u);
+  chip.set_input(2, false);
+  EXPECT_TRUE(tick(in).pressed);
+  chip.set_input(2, true);  // one edge: released, hold starts
+  EXPECT_TRUE(tick(in).pressed);
+  EXPECT_EQ(in.status().pulses, 1u);
+  EXPECT_FALSE(in.status().raw_pressed);
+}
+
+TEST(FakeGpioChipEdges, CountsChangesOfAnInputOnly) {
+  hal::FakeGpioChip chip(2);
+  chip.set_input(0, false);  // no change from the initial low: no edge
+  EXPECT_EQ(chip.take_edges(0).value(), 0u);
+  chip.set_input(0, true);
+  chip.set_input(0, false);
+  chip.set_input(0, true);
+  EXPECT_EQ(chip.take_edges(0).value(), 3u);
+  EXPECT_EQ(chip.take_edges(0).value(), 0u);  // taken
+  EXPECT_EQ(chip.take_edges(1).value(), 0u);
+  EXPECT_FALSE(chip.take_edges(5).ok());
+}
+
 TEST_F(EstopInputTest, InvertedPolarity) {
   EstopInput in(chip, EstopConfig{0, ChainPolarity::kClosedReadsLow, {0.0, 0.0}});
   chip.set_input(0, false);

@@ -19,6 +19,8 @@ class FakeGpioChip final : public GpioLines {
   Result<bool> read(std::size_t index) override;
   Result<void> write(std::size_t index, bool value) override;
   [[nodiscard]] std::size_t size() const override { return count_; }
+  // Every change of an input made by set_input() is an edge, as the kernel would queue it.
+  Result<std::size_t> take_edges(std::size_t index) override;
 
   // The world's side; indices out of range are ignored / read as false.
   void set_input(std::size_t index, bool value);
@@ -35,6 +37,7 @@ class FakeGpioChip final : public GpioLines {
     std::atomic<bool> output{false};
     std::atomic<int> stuck{0};
     std::atomic<std::size_t> writes{0};
+    std::atomic<std::size_t> edges{0};
   };
   std::size_t count_;
   std::unique_ptr<Line[]> lines_;

@@ -90,7 +90,7 @@ class GpiodLines final : public GpioLines {
   // Inputs opened with edges=1: how many edges the kernel queued since the last call, without
   // waiting. A press shorter than the reader's period still shows up here. kNotSupported for a
   // line without events.
-  Result<std::size_t> take_edges(std::size_t index);
+  Result<std::size_t> take_edges(std::size_t index) override;
 
  private:
   struct Line {
