@@ -207,6 +207,8 @@ int Daemon::run(std::optional<double> run_for_s, const std::string& stats_json_p
     // A cycle that woke a whole period late has overrun: the supervisor counts them.
     control.step(tick.wake_s, tick.cycle, tick.wake_s - tick.deadline_s > period_s);
   });
+  // --run-for counts from here: device set-up (slow under sanitizers) is not loop time.
+  const double loop_started_s = clock.now();
   spdlog::info(
       "loop at {:.0f} Hz; SCHED_FIFO {} (priority {}), affinity {}, memory locked {}, "
       "PREEMPT_RT {}",
@@ -272,7 +274,7 @@ int Daemon::run(std::optional<double> run_for_s, const std::string& stats_json_p
       notifier.stopping();
       control.request_shutdown();
     }
-    if (run_for_s && now - started_s >= *run_for_s && !stopping) {
+    if (run_for_s && now - loop_started_s >= *run_for_s && !stopping) {
       spdlog::info("--run-for {:.1f} s elapsed: stopping the truck", *run_for_s);
       stopping = true;
       notifier.stopping();
