@@ -67,7 +67,7 @@ struct EstopStatus {
 class EstopInput {
  public:
   // `lines` must outlive this object.
-  EstopInput(hal::GpioLines& lines, EstopConfig config)
+  EstopInput(hal::GpioLines& lines, const EstopConfig& config)
       : lines_(lines), config_(config), debouncer_(config.debounce) {}
 
   // Loop thread, once per tick: one non-blocking read of the line, no allocation.

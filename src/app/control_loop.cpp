@@ -18,7 +18,7 @@ const char* to_string(LoopPhase phase) {
 }
 
 ControlLoop::ControlLoop(vehicle::VehicleLink& link, const ControlLoopParams& params,
-                         core::EventLog& log, LidarFeed* lidars, SafetyIo io)
+                         core::EventLog& log, LidarFeed* lidars, const SafetyIo& io)
     : link_(link),
       lidars_(lidars),
       io_(io),
@@ -81,7 +81,10 @@ static_assert(static_cast<std::size_t>(safety::Reason::kShutdown) + 1 == kStoppi
 
 const char* reason_text(const std::array<const char*, 12>& table, safety::Reason reason) {
   const auto i = static_cast<std::size_t>(reason);
-  return i < table.size() ? table[i] : "safety: unknown reason";
+  if (i >= table.size()) return "safety: unknown reason";
+  // cppcheck takes the element of a std::array of pointers for an integer here.
+  // cppcheck-suppress CastIntegerToAddressAtReturn
+  return table[i];
 }
 
 }  // namespace

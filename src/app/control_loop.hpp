@@ -98,7 +98,7 @@ class ControlLoop {
  public:
   // `lidars` may be null (no LIDAR configured); it must outlive the loop otherwise.
   ControlLoop(vehicle::VehicleLink& link, const ControlLoopParams& params, core::EventLog& log,
-              LidarFeed* lidars = nullptr, SafetyIo io = {});
+              LidarFeed* lidars = nullptr, const SafetyIo& io = {});
 
   // Loop thread. `late`: this cycle missed its deadline (the executor skipped ahead).
   void step(double now_s, std::uint64_t cycle, bool late = false);

@@ -82,11 +82,10 @@ SimWorld::SimWorld(const Config& config)
     sim::SimMastSensorConfig mast;
     mast.map = config.mast_sensor.poller.map;
     mast.calibration = config.mast_sensor.poller.calibration;
-    sim::MastValuesSource source = [this] { return mast_values_.read(); };
-    auto server =
-        config.mast_sensor.url == "sim:mast-rtu"
-            ? sim::SimMastSensorServer::open_rtu_pty(mast, std::move(source))
-            : sim::SimMastSensorServer::listen_tcp(mast, std::move(source), "127.0.0.1", 0);
+    const sim::MastValuesSource source = [this] { return mast_values_.read(); };
+    auto server = config.mast_sensor.url == "sim:mast-rtu"
+                      ? sim::SimMastSensorServer::open_rtu_pty(mast, source)
+                      : sim::SimMastSensorServer::listen_tcp(mast, source, "127.0.0.1", 0);
     if (!server.ok()) {
       throw std::runtime_error(std::string("cannot start the simulated mast sensor: ") +
                                server.error().what);
