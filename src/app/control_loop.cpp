@@ -125,7 +125,7 @@ void ControlLoop::read_safety_inputs(double now_s, safety::Inputs& in) {
     st.mast_sensor_age_s = ms.has_reading ? now_s - ms.reading.stamp_s : -1.0;
     const bool fresh =
         usable && now_s - ms.reading.stamp_s <= params_.safety_timeouts.mast_sensor_s;
-    if (fresh != mast_sensor_was_fresh_) {
+    if (fresh != st.mast_sensor_fresh) {
       if (fresh) {
         log_.post(now_s, core::LogLevel::kInfo, "mast sensor: readings fresh");
       } else {
@@ -134,7 +134,7 @@ void ControlLoop::read_safety_inputs(double now_s, safety::Inputs& in) {
                   "exceptions): mast inhibited, crawl speed only",
                   params_.safety_timeouts.mast_sensor_s, ms.timeouts, ms.crc_errors, ms.exceptions);
       }
-      mast_sensor_was_fresh_ = fresh;
+      st.mast_sensor_fresh = fresh;
     }
   }
 }

@@ -58,6 +58,7 @@ struct SafetyIoStatus {
   bool mast_sensor_configured = false;
   mast_sensor::MastSensorSample mast_sensor{};
   double mast_sensor_age_s = -1.0;  // age of the last good reading; < 0 = never one
+  bool mast_sensor_fresh = false;   // a healthy reading no older than the supervisor's limit
 };
 
 enum class LoopPhase : std::uint8_t { kRunning, kStopping, kStopped };
@@ -144,7 +145,6 @@ class ControlLoop {
   bool last_estop_pressed_ = true;
   bool was_engaged_ = false;
   double horn_until_s_ = 0.0;
-  bool mast_sensor_was_fresh_ = false;
   vehicle::Mode last_mode_ = vehicle::Mode::kManual;
   std::uint64_t operator_commands_ = 0;
   std::uint64_t late_cycles_ = 0;

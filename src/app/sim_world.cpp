@@ -199,14 +199,15 @@ nlohmann::json SimWorld::apply_fault(const nlohmann::json& r) {
   if (r.contains("mast_sensor")) {
     if (!mast_sensor_) return {{"ok", false}, {"error", "no simulated mast sensor configured"}};
     const std::string fault = r["mast_sensor"].get<std::string>();
-    const sim::MastSensorFault kind = fault == "none"        ? sim::MastSensorFault::kNone
-                                      : fault == "silent"    ? sim::MastSensorFault::kSilent
-                                      : fault == "exception" ? sim::MastSensorFault::kException
-                                                             : sim::MastSensorFault::kCorruptCrc;
-    if (kind == sim::MastSensorFault::kCorruptCrc) {
+    if (fault == "none") {
+      (void)mast_sensor_->set_fault(sim::MastSensorFault::kNone);
+    } else if (fault == "silent") {
+      (void)mast_sensor_->set_fault(sim::MastSensorFault::kSilent);
+    } else if (fault == "exception") {
+      (void)mast_sensor_->set_fault(sim::MastSensorFault::kException);
+    } else {
       throw std::invalid_argument("mast_sensor must be none, silent or exception");
     }
-    (void)mast_sensor_->set_fault(kind);
   }
   if (r.contains("lidar_stall_s")) {
     const std::string name = r.value("lidar", std::string("tine"));

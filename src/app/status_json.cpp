@@ -58,8 +58,7 @@ nlohmann::json mast_sensor_json(const StatusContext& ctx, const LoopStatus& st) 
           {"has_reading", m.has_reading},
           {"healthy", m.has_reading && m.reading.healthy},
           {"age_s", age(st.io.mast_sensor_age_s)},
-          {"fresh", m.has_reading && m.reading.healthy && st.io.mast_sensor_age_s >= 0.0 &&
-                        st.io.mast_sensor_age_s <= ctx.config.mast_sensor.stale_s},
+          {"fresh", st.io.mast_sensor_fresh},
           {"lift_height_m", m.reading.lift_height_m},
           {"tilt_deg", m.reading.tilt_rad * kRadToDeg},
           {"load_pressure_bar", m.reading.load_pressure_bar},

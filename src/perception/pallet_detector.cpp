@@ -109,16 +109,17 @@ bool PalletDetector::refit_by_columns(const PalletFeatures& f, Vec2& centre, Vec
   for (int pass = 0; pass < 2; ++pass) {
     const Vec2 u{-fn.y(), fn.x()};
     std::size_t kept = 0;
+    // Columns split at the slot centres: left of the left slot, between, right of the right.
+    const auto in_column = [&f](int col, double s) {
+      return col == 0   ? s >= f.slot_center_left
+             : col == 1 ? s > f.slot_center_right && s < f.slot_center_left
+                        : s <= f.slot_center_right;
+    };
     for (int col = 0; col < 3; ++col) {
-      // Columns split at the slot centres: left of the left slot, between, right of the right.
       std::size_t k = 0;
       for (std::size_t i = 0; i < box_count_; ++i) {
         const Vec2 q = box_pts_[i] - fc;
-        const double s = u.dot(q);
-        const bool in = col == 0   ? s >= f.slot_center_left
-                        : col == 1 ? s > f.slot_center_right && s < f.slot_center_left
-                                   : s <= f.slot_center_right;
-        if (in) residual_[k++] = fn.dot(q);
+        if (in_column(col, u.dot(q))) residual_[k++] = fn.dot(q);
       }
       if (k == 0) return false;
       // The front: the nearest depth with another return within 4 sigma behind it (in a column
@@ -137,7 +138,10 @@ bool PalletDetector::refit_by_columns(const PalletFeatures& f, Vec2& centre, Vec
         double sum = 0.0;
         int cnt = 0;
         for (std::size_t j = a; j < k && residual_[j] <= face + 2.5 * sigma; ++j) {
-          if (residual_[j] >= face - 2.5 * sigma) sum += residual_[j], ++cnt;
+          if (residual_[j] >= face - 2.5 * sigma) {
+            sum += residual_[j];
+            ++cnt;
+          }
         }
         if (cnt == 0) break;
         face = sum / cnt;
@@ -145,11 +149,9 @@ bool PalletDetector::refit_by_columns(const PalletFeatures& f, Vec2& centre, Vec
       // Keep the column's returns within 2.5 sigma of its face depth.
       for (std::size_t i = 0; i < box_count_; ++i) {
         const Vec2 q = box_pts_[i] - fc;
-        const double s = u.dot(q);
-        const bool in = col == 0   ? s >= f.slot_center_left
-                        : col == 1 ? s > f.slot_center_right && s < f.slot_center_left
-                                   : s <= f.slot_center_right;
-        if (in && std::abs(fn.dot(q) - face) <= 2.5 * sigma) col_pts_[kept++] = box_pts_[i];
+        if (in_column(col, u.dot(q)) && std::abs(fn.dot(q) - face) <= 2.5 * sigma) {
+          col_pts_[kept++] = box_pts_[i];
+        }
       }
     }
     const auto fit = line_fit(std::span<const Vec2>(col_pts_.data(), kept));
