@@ -1,9 +1,16 @@
 # src/ layers; headers are included as "core/x.hpp", "sim/y.hpp", ... from this folder.
+# geometry: planar poses and the vehicle -> carriage -> sensor chain, shared by sim and estimation.
+file(GLOB GEOMETRY_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/geometry/*.cpp)
+forklift_layer(forklift_geometry
+  SOURCES ${GEOMETRY_SOURCES}
+  INCLUDE_DIRS ${CMAKE_CURRENT_SOURCE_DIR}
+  PUBLIC_LIBS Eigen3::Eigen)
+
 file(GLOB CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/core/*.cpp)
 forklift_layer(forklift_core
   SOURCES ${CORE_SOURCES}
   INCLUDE_DIRS ${CMAKE_CURRENT_SOURCE_DIR}
-  PUBLIC_LIBS forklift_hal Threads::Threads fmt::fmt)
+  PUBLIC_LIBS forklift_hal forklift_geometry Threads::Threads fmt::fmt)
 
 file(GLOB PERCEPTION_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/perception/*.cpp)
 if(PERCEPTION_SOURCES)

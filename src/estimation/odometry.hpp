@@ -7,13 +7,11 @@
 // Pure: the caller feeds stamped measurements.
 #include <cstdint>
 
+#include "geometry/pose2.hpp"
+
 namespace forklift::estimation {
 
-struct Pose2 {
-  double x_m = 0.0;
-  double y_m = 0.0;
-  double yaw_rad = 0.0;
-};
+using Pose2 = geometry::Pose2;
 
 class Odometry {
  public:

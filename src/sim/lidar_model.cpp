@@ -33,21 +33,8 @@ double LidarGeometry::angle_of_step(int step) const {
 }
 
 Eigen::Isometry3d carriage_in_site(const CarriagePose& p) {
-  Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
-  t.translate(Eigen::Vector3d(p.x_m, p.y_m, 0.0));
-  t.rotate(Eigen::AngleAxisd(p.yaw_rad, Eigen::Vector3d::UnitZ()));
-  t.rotate(Eigen::AngleAxisd(p.tilt_rad, Eigen::Vector3d::UnitY()));
-  t.translate(Eigen::Vector3d(0.0, 0.0, p.mast_height_m));
-  return t;
-}
-
-Eigen::Isometry3d mount_transform(const Mount& m) {
-  Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
-  t.translate(Eigen::Vector3d(m.x_m, m.y_m, m.z_m));
-  t.rotate(Eigen::AngleAxisd(m.yaw_rad, Eigen::Vector3d::UnitZ()));
-  t.rotate(Eigen::AngleAxisd(m.pitch_rad, Eigen::Vector3d::UnitY()));
-  t.rotate(Eigen::AngleAxisd(m.roll_rad, Eigen::Vector3d::UnitX()));
-  return t;
+  return geometry::vehicle_in_site({p.x_m, p.y_m, p.yaw_rad}) *
+         geometry::carriage_in_vehicle({p.mast_height_m, p.tilt_rad});
 }
 
 Eigen::Isometry3d sensor_in_site(const CarriagePose& pose, const Mount& mount) {

@@ -37,12 +37,10 @@ struct CarriagePose {
   double tilt_rad = 0.0;        // positive forward: tine tips down
 };
 
-// The carriage frame in the site frame. The mast tilts about the vehicle frame's y axis at the
-// ground (its pivot is near the drive axle; docs/sim-scene.md), then the carriage is mast_height
-// up the mast.
+// The carriage frame in the site frame (geometry/carriage.hpp: the mast tilts about the vehicle
+// frame's y axis at the ground, then the carriage is mast_height up the mast).
 Eigen::Isometry3d carriage_in_site(const CarriagePose& pose);
-// The sensor frame in the carriage frame.
-Eigen::Isometry3d mount_transform(const Mount& mount);
+using geometry::mount_transform;
 // The nominal sensor frame in the site frame.
 Eigen::Isometry3d sensor_in_site(const CarriagePose& pose, const Mount& mount);
 

@@ -14,6 +14,8 @@
 #include <string>
 #include <vector>
 
+#include "geometry/carriage.hpp"
+
 namespace forklift::sim {
 
 class ScenarioError : public std::runtime_error {
@@ -108,18 +110,10 @@ struct NoiseSpec {
   std::uint64_t seed = 1;
 };
 
-// A sensor's pose on the carriage. The carriage frame has its origin at the tine heel on the top
-// surface of the tines (mast height above the ground) and moves with lift and tilt; x along the
-// tines, y left, z up. Angles rotate the sensor frame: yaw about z, then pitch about y, then roll
-// about x (R = Rz(yaw) Ry(pitch) Rx(roll)). Sensor angle 0 is the sensor's own +x.
-struct Mount {
-  double x_m = 0.0;
-  double y_m = 0.0;
-  double z_m = 0.0;
-  double roll_rad = 0.0;
-  double pitch_rad = 0.0;
-  double yaw_rad = 0.0;
-};
+// A sensor's pose on the carriage (geometry/carriage.hpp: the carriage frame has its origin at the
+// tine heel on the top surface of the tines, mast height above the ground, and moves with lift and
+// tilt; R = Rz(yaw) Ry(pitch) Rx(roll); sensor angle 0 is the sensor's own +x).
+using Mount = geometry::Mount;
 
 // Documented defaults (docs/sim-scene.md):
 // - tine: on the left tine 0.1 m behind the tip of a 1.2 m tine centred on the left EPAL slot
