@@ -46,7 +46,7 @@ void ForkliftModel::step(double dt_s, const ActuatorInputs& inputs) {
   const double dt = std::isfinite(dt_s) ? std::max(dt_s, 0.0) : 0.0;
   step_steering(dt, inputs.steering_angle_rad);
   const double distance = step_traction(dt, inputs);
-  step_pose(distance);
+  step_pose(distance, dt);
   step_mast(dt, inputs);
   state_.time_s += dt;
   step_sensors();
@@ -55,8 +55,12 @@ void ForkliftModel::step(double dt_s, const ActuatorInputs& inputs) {
 void ForkliftModel::step_steering(double dt_s, double command_rad) {
   const double target =
       clamp_abs(std::isfinite(command_rad) ? command_rad : 0.0, params_.max_steering_angle_rad);
-  state_.steering_angle_rad =
-      approach(state_.steering_angle_rad, target, params_.max_steering_rate_radps * dt_s);
+  const double error = target - state_.steering_angle_rad;
+  if (std::abs(error) <= params_.steering_dead_band_rad) return;
+  // The lag's exact step response, then the actuator's rate limit.
+  const double tau = params_.steering_time_constant_s;
+  const double wanted = tau > 0.0 ? error * (1.0 - std::exp(-dt_s / tau)) : error;
+  state_.steering_angle_rad += clamp_abs(wanted, params_.max_steering_rate_radps * dt_s);
 }
 
 double ForkliftModel::step_traction(double dt_s, const ActuatorInputs& inputs) {
@@ -102,7 +106,18 @@ double ForkliftModel::step_traction(double dt_s, const ActuatorInputs& inputs) {
   return distance;
 }
 
-void ForkliftModel::step_pose(double distance_m) {
+void ForkliftModel::step_pose(double wheel_distance_m, double dt_s) {
+  if (params_.slip_sigma > 0.0 && dt_s > 0.0) {
+    // Exact discretisation of a first-order (Ornstein-Uhlenbeck) process around the mean.
+    const double phi = std::exp(-dt_s / params_.slip_time_constant_s);
+    const double deviation = state_.slip - params_.slip_ratio;
+    state_.slip = params_.slip_ratio + phi * deviation +
+                  params_.slip_sigma * std::sqrt(1.0 - phi * phi) * normal();
+  } else {
+    state_.slip = params_.slip_ratio;
+  }
+  const double distance_m = wheel_distance_m * (1.0 - state_.slip);
+  state_.ground_speed_mps = state_.speed_mps * (1.0 - state_.slip);
   const double a = params_.load_distance_m;
   const double yaw0 = state_.yaw_rad;
   const double curvature = std::tan(state_.steering_angle_rad) / params_.wheelbase_m;
@@ -122,12 +137,18 @@ void ForkliftModel::step_pose(double distance_m) {
     axle_y += distance_m * std::sin(mid);
   }
 
+  // Side slip: the axle also creeps across its heading, in proportion to the distance.
+  const double side = distance_m * std::tan(params_.side_slip_rad);
+  const double mid_yaw = yaw0 + 0.5 * dyaw;
+  axle_x -= side * std::sin(mid_yaw);
+  axle_y += side * std::cos(mid_yaw);
+
   state_.yaw_rad = std::remainder(yaw1, 2.0 * std::numbers::pi);
   state_.x_m = axle_x + a * std::cos(yaw1);
   state_.y_m = axle_y + a * std::sin(yaw1);
-  state_.yaw_rate_radps = state_.speed_mps * curvature;
+  state_.yaw_rate_radps = state_.ground_speed_mps * curvature;
   state_.odometer_m += std::abs(distance_m);
-  state_.wheel_travel_m += distance_m;
+  state_.wheel_travel_m += wheel_distance_m;
 }
 
 void ForkliftModel::step_mast(double dt_s, const ActuatorInputs& inputs) {

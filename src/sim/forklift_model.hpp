@@ -23,6 +23,10 @@ struct ForkliftModelParams {
   // Steering: the equivalent single rear wheel of the bicycle model.
   double max_steering_angle_rad = 1.3089969389957472;   // 75 deg
   double max_steering_rate_radps = 1.0471975511965976;  // 60 deg/s
+  // A real steering actuator (reference/closed-loop.md): a first-order lag (0 = none) and a dead
+  // band: a command closer than this to where the wheel is does not move it.
+  double steering_time_constant_s = 0.0;
+  double steering_dead_band_rad = 0.0;
 
   // Traction.
   double speed_time_constant_s = 0.4;
@@ -41,6 +45,16 @@ struct ForkliftModelParams {
   double min_tilt_rad = -0.17453292519943295;        // -10 deg: back
   double max_tilt_rad = 0.08726646259971647;         // +5 deg: forward
   double max_tilt_rate_radps = 0.06981317007977318;  // 4 deg/s
+
+  // Ground contact. The drive wheel turns a little faster than the truck moves (longitudinal
+  // slip: ground distance = wheel distance * (1 - slip)), the slip wanders around its mean (a
+  // first-order random process with this sigma and time constant), and on a cross slope or loose
+  // gravel the drive axle also creeps sideways at side_slip_rad to the heading. The wheel encoder
+  // and the wheel-speed report measure the wheel, not the ground.
+  double slip_ratio = 0.0;
+  double slip_sigma = 0.0;
+  double slip_time_constant_s = 1.0;
+  double side_slip_rad = 0.0;
 
   // Sensors.
   double encoder_counts_per_m = 1000.0;
@@ -63,7 +77,8 @@ struct ForkliftState {
   double x_m = 0.0;
   double y_m = 0.0;
   double yaw_rad = 0.0;
-  double speed_mps = 0.0;  // longitudinal, signed (same at the drive axle and the tine heel)
+  double speed_mps = 0.0;  // of the drive wheel, signed (what the wheel report measures)
+  double ground_speed_mps = 0.0;  // of the truck over the ground (speed_mps less the slip)
   double acceleration_mps2 = 0.0;
   bool braking = false;  // the last step decelerated on the brake or the controlled stop
   double steering_angle_rad = 0.0;
@@ -72,8 +87,9 @@ struct ForkliftState {
   double mast_height_m = 0.0;
   double lift_velocity_mps = 0.0;
   double tilt_rad = 0.0;
-  double odometer_m = 0.0;         // path length of the drive axle, always increasing
-  double wheel_travel_m = 0.0;     // signed travel of the drive axle
+  double odometer_m = 0.0;         // path length of the drive axle over the ground, increasing
+  double wheel_travel_m = 0.0;     // signed travel of the drive wheel (slip included)
+  double slip = 0.0;               // the longitudinal slip now
   std::int64_t encoder_count = 0;  // floor(wheel_travel_m * encoder_counts_per_m)
 };
 
@@ -98,7 +114,7 @@ class ForkliftModel {
   void step_steering(double dt_s, double command_rad);
   // Returns the signed distance travelled by the drive axle during the step.
   double step_traction(double dt_s, const ActuatorInputs& inputs);
-  void step_pose(double distance_m);
+  void step_pose(double wheel_distance_m, double dt_s);
   void step_mast(double dt_s, const ActuatorInputs& inputs);
   void step_sensors();
   double normal();
