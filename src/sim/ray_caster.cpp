@@ -40,13 +40,29 @@ RayCaster::RayCaster(const Scene& scene)
   for (std::size_t s = 0; s < scene.objects.size(); ++s) {
     const SceneObject& o = scene.objects[s];
     if (o.parts.empty()) continue;
-    objects_.push_back(Object{o.position, std::cos(o.yaw_rad), std::sin(o.yaw_rad), o.bounds,
-                              static_cast<std::uint32_t>(parts_.size()),
+    objects_.push_back(Object{o.bounds, static_cast<std::uint32_t>(parts_.size()),
                               static_cast<std::uint32_t>(o.parts.size()), static_cast<int>(s)});
     for (const Part& p : o.parts) parts_.push_back(PartBox{p.box, p.reflectivity});
   }
   objects_.shrink_to_fit();
   parts_.shrink_to_fit();
+  poses_ = std::make_unique<std::atomic<double>[]>(objects_.size() * kPoseFields);
+  for (std::size_t i = 0; i < objects_.size(); ++i) {
+    const SceneObject& o = scene.objects[static_cast<std::size_t>(objects_[i].scene_index)];
+    set_pose(objects_[i].scene_index, o.position, o.yaw_rad);
+  }
+}
+
+void RayCaster::set_pose(int scene_index, const Eigen::Vector3d& position, double yaw_rad) {
+  for (std::size_t i = 0; i < objects_.size(); ++i) {
+    if (objects_[i].scene_index != scene_index) continue;
+    std::atomic<double>* pose = &poses_[i * kPoseFields];
+    pose[0].store(position.x(), std::memory_order_relaxed);
+    pose[1].store(position.y(), std::memory_order_relaxed);
+    pose[2].store(position.z(), std::memory_order_relaxed);
+    pose[3].store(std::cos(yaw_rad), std::memory_order_relaxed);
+    pose[4].store(std::sin(yaw_rad), std::memory_order_relaxed);
+  }
 }
 
 Hit RayCaster::cast(const Ray& ray, double max_range_m) const {
@@ -64,12 +80,18 @@ Hit RayCaster::cast(const Ray& ray, double max_range_m) const {
   }
   for (std::size_t i = 0; i < objects_.size(); ++i) {
     const Object& o = objects_[i];
+    const std::atomic<double>* pose = &poses_[i * kPoseFields];
+    const Eigen::Vector3d position(pose[0].load(std::memory_order_relaxed),
+                                   pose[1].load(std::memory_order_relaxed),
+                                   pose[2].load(std::memory_order_relaxed));
+    const double cos_yaw = pose[3].load(std::memory_order_relaxed);
+    const double sin_yaw = pose[4].load(std::memory_order_relaxed);
     // Into the object's frame: rotate by -yaw about z.
-    const Eigen::Vector3d rel = ray.origin - o.position;
-    const Eigen::Vector3d lo(o.cos_yaw * rel.x() + o.sin_yaw * rel.y(),
-                             -o.sin_yaw * rel.x() + o.cos_yaw * rel.y(), rel.z());
-    const Eigen::Vector3d ld(o.cos_yaw * ray.direction.x() + o.sin_yaw * ray.direction.y(),
-                             -o.sin_yaw * ray.direction.x() + o.cos_yaw * ray.direction.y(),
+    const Eigen::Vector3d rel = ray.origin - position;
+    const Eigen::Vector3d lo(cos_yaw * rel.x() + sin_yaw * rel.y(),
+                             -sin_yaw * rel.x() + cos_yaw * rel.y(), rel.z());
+    const Eigen::Vector3d ld(cos_yaw * ray.direction.x() + sin_yaw * ray.direction.y(),
+                             -sin_yaw * ray.direction.x() + cos_yaw * ray.direction.y(),
                              ray.direction.z());
     const Eigen::Vector3d inv(1.0 / ld.x(), 1.0 / ld.y(), 1.0 / ld.z());
     int axis = 0;
@@ -84,8 +106,8 @@ Hit RayCaster::cast(const Ray& ray, double max_range_m) const {
       best.reflectivity = parts_[p].reflectivity;
       Eigen::Vector3d n = Eigen::Vector3d::Zero();
       n[axis] = ld[axis] > 0.0 ? -1.0 : 1.0;
-      best.normal = Eigen::Vector3d(o.cos_yaw * n.x() - o.sin_yaw * n.y(),
-                                    o.sin_yaw * n.x() + o.cos_yaw * n.y(), n.z());
+      best.normal = Eigen::Vector3d(cos_yaw * n.x() - sin_yaw * n.y(),
+                                    sin_yaw * n.x() + cos_yaw * n.y(), n.z());
     }
   }
   return best;

@@ -3,7 +3,9 @@
 // object's own frame, behind a broad phase that tests the object's bounding box first, plus the
 // ground plane. cast() is allocation-free and const, so several sensors may share one caster.
 #include <Eigen/Core>
+#include <atomic>
 #include <cstdint>
+#include <memory>
 #include <limits>
 #include <vector>
 
@@ -44,6 +46,11 @@ class RayCaster {
   // Copies what it needs from the scene; the scene may go away afterwards.
   explicit RayCaster(const Scene& scene);
 
+  // Moves object `scene_index` (a pallet being pushed, carried or set down). May be called from
+  // one thread while others cast: each component is an atomic, so a ray cast during the move sees
+  // a pose at most one update stale per component (a millimetre, for a carried pallet).
+  void set_pose(int scene_index, const Eigen::Vector3d& position, double yaw_rad);
+
   // The nearest hit within max_range_m (Hit::hit() false when there is none).
   [[nodiscard]] Hit cast(const Ray& ray, double max_range_m) const;
 
@@ -52,9 +59,6 @@ class RayCaster {
 
  private:
   struct Object {
-    Eigen::Vector3d position;
-    double cos_yaw;
-    double sin_yaw;
     Aabb bounds;
     std::uint32_t first_part;
     std::uint32_t part_count;
@@ -64,7 +68,10 @@ class RayCaster {
     Aabb box;
     float reflectivity;
   };
+  // Pose of object i: position x, y, z, cos(yaw), sin(yaw) at [5 i .. 5 i + 4].
+  static constexpr std::size_t kPoseFields = 5;
   std::vector<Object> objects_;
+  std::unique_ptr<std::atomic<double>[]> poses_;
   std::vector<PartBox> parts_;
   bool ground_ = true;
   float ground_reflectivity_ = 0.3f;

@@ -52,6 +52,11 @@ struct PalletSpec {
   double yaw_rad = 0.0;
   Support on = Support::kGround;
   double load_height_m = 0.0;  // 0 = empty
+  // The spread within a type (EPAL and GMA): each of the three face columns (left, centre, right)
+  // shifted along the face and made wider or narrower, by a few centimetres (seed 000: pallets of
+  // one type "exhibited varying geometry").
+  std::array<double, 3> column_shift_m{};
+  std::array<double, 3> column_width_delta_m{};
   // Custom pallets only (EPAL and GMA have their standard sizes).
   double width_m = 0.0;   // along the face
   double depth_m = 0.0;   // along the tines

@@ -15,27 +15,34 @@ Aabb box(double x0, double x1, double y0, double y1, double z0, double z1) {
 }
 
 // EPAL (EN 13698-1) entered on its long face: 1200 wide (y) x 800 deep (x) x 144 high.
-void add_epal(SceneObject& o) {
+void add_epal(SceneObject& o, const PalletSpec& spec) {
   constexpr double kBoard = 0.022;
   constexpr double kBlockTop = 0.100;  // 22 mm bottom board + 78 mm block
   constexpr double kStringerTop = 0.122;
   constexpr double kHeight = 0.144;
   constexpr double kHalfWidth = 0.6;
-  constexpr double kColumnWidth = 0.145;
-  // Block columns along the face: left, centre, right.
-  constexpr std::array<double, 3> kColumns{0.6 - 0.0725, 0.0, -(0.6 - 0.0725)};
+  constexpr double kNominalColumn = 0.145;
+  // Block columns along the face: left, centre, right (each as varied by the spec).
+  std::array<double, 3> columns{0.6 - 0.0725, 0.0, -(0.6 - 0.0725)};
+  std::array<double, 3> widths{};
+  for (std::size_t i = 0; i < 3; ++i) {
+    columns[i] += spec.column_shift_m[i];
+    widths[i] = kNominalColumn + spec.column_width_delta_m[i];
+  }
   // Block rows into the pallet: front and back 100 mm deep, centre 145 mm (the short face shows
   // 100 / 145 / 100 with 227.5 mm openings).
   constexpr std::array<std::array<double, 2>, 3> kRows{{{0.0, 0.1}, {0.3275, 0.4725}, {0.7, 0.8}}};
   for (const auto& row : kRows) {
     o.add(box(row[0], row[1], -kHalfWidth, kHalfWidth, 0.0, kBoard), PartKind::kBottomBoard);
-    for (double c : kColumns) {
-      o.add(box(row[0], row[1], c - kColumnWidth / 2, c + kColumnWidth / 2, kBoard, kBlockTop),
+    for (std::size_t i = 0; i < 3; ++i) {
+      o.add(box(row[0], row[1], columns[i] - widths[i] / 2, columns[i] + widths[i] / 2, kBoard,
+                kBlockTop),
             PartKind::kBlock);
     }
   }
-  for (double c : kColumns) {
-    o.add(box(0.0, 0.8, c - kColumnWidth / 2, c + kColumnWidth / 2, kBlockTop, kStringerTop),
+  for (std::size_t i = 0; i < 3; ++i) {
+    o.add(box(0.0, 0.8, columns[i] - widths[i] / 2, columns[i] + widths[i] / 2, kBlockTop,
+              kStringerTop),
           PartKind::kStringerBoard);
   }
   // Top deck: five boards across the pallet, 145 / 100 / 145 / 100 / 145 mm, evenly spaced.
@@ -48,7 +55,7 @@ void add_epal(SceneObject& o) {
 
 // GMA 48 x 40 in stringer pallet entered on its 40 in face: three 1-3/8 x 3-1/2 in stringers
 // 48 in long with two 9 x 1.5 in notches each, 5/8 in deck boards.
-void add_gma(SceneObject& o) {
+void add_gma(SceneObject& o, const PalletSpec& spec) {
   constexpr double kWidth = 40 * kInch;
   constexpr double kDepth = 48 * kInch;
   constexpr double kBoard = 0.625 * kInch;
@@ -61,9 +68,11 @@ void add_gma(SceneObject& o) {
   const double z1 = kBoard + kStringerH;
   const std::array<double, 3> stringers{kWidth / 2 - kStringerW / 2, 0.0,
                                         -(kWidth / 2 - kStringerW / 2)};
-  for (double c : stringers) {
-    const double y0 = c - kStringerW / 2;
-    const double y1 = c + kStringerW / 2;
+  for (std::size_t i = 0; i < 3; ++i) {
+    const double c = stringers[i] + spec.column_shift_m[i];
+    const double w = kStringerW + spec.column_width_delta_m[i];
+    const double y0 = c - w / 2;
+    const double y1 = c + w / 2;
     o.add(box(0.0, kDepth, y0, y1, z0 + kNotchHeight, z1), PartKind::kStringer);
     double x = 0.0;
     for (double n : kNotchCentres) {
@@ -175,10 +184,10 @@ SceneObject make_pallet(const PalletSpec& spec, double support_height_m) {
   o.yaw_rad = spec.yaw_rad;
   switch (spec.type) {
     case PalletType::kEpal:
-      add_epal(o);
+      add_epal(o, spec);
       break;
     case PalletType::kGma:
-      add_gma(o);
+      add_gma(o, spec);
       break;
     case PalletType::kCustom:
       add_custom(o, spec);

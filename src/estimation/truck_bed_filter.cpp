@@ -1,0 +1,93 @@
+#include "estimation/truck_bed_filter.hpp"
+
+#include <Eigen/Cholesky>
+#include <cmath>
+
+namespace forklift::estimation {
+
+namespace {
+
+double sq(double v) {
+  return v * v;
+}
+
+}  // namespace
+
+void TruckBedFilter::initialise_from_voi(const geometry::Point2& voi, const geometry::Pose2& truck,
+                                         const BedPriorConfig& prior) {
+  const double yaw = std::atan2(voi.y_m - truck.y_m, voi.x_m - truck.x_m);
+  const double rho =
+      std::cos(yaw) * voi.x_m + std::sin(yaw) * voi.y_m - prior.edge_before_voi_m;
+  x_ << prior.nominal_height_m, rho, yaw;
+  p_ = Eigen::Vector3d(sq(prior.sigma_height_m), sq(prior.sigma_edge_m), sq(prior.sigma_yaw_rad))
+           .asDiagonal();
+  initialised_ = true;
+  rejections_in_a_row_ = 0;
+}
+
+void TruckBedFilter::initialise(const BedMeasurement& m) {
+  // The edge runs from the right point to the left one; the bed lies to its right-hand side.
+  const double yaw = std::atan2(-(m.left.x_m - m.right.x_m), m.left.y_m - m.right.y_m);
+  x_ << m.height_m, std::cos(yaw) * 0.5 * (m.left.x_m + m.right.x_m) +
+                        std::sin(yaw) * 0.5 * (m.left.y_m + m.right.y_m),
+      yaw;
+  p_ = Eigen::Vector3d(sq(config_.sigma_height_m), sq(config_.sigma_point_m),
+                       sq(2.0 * config_.sigma_point_m))
+           .asDiagonal();
+}
+
+void TruckBedFilter::predict(double distance_driven_m) {
+  if (!initialised_) return;
+  p_(1, 1) += sq(config_.drift_per_m) * std::abs(distance_driven_m);
+}
+
+BedUpdate TruckBedFilter::update(const BedMeasurement& m) {
+  if (!initialised_) return BedUpdate::kNotInitialised;
+  const double yaw = x_(2), rho = x_(1);
+  const double c = std::cos(yaw), s = std::sin(yaw);
+  // Observed: the height, and each edge point's distance from the line (zero when on it).
+  const Eigen::Vector3d z(m.height_m, 0.0, 0.0);
+  const Eigen::Vector3d h(x_(0), c * m.left.x_m + s * m.left.y_m - rho,
+                          c * m.right.x_m + s * m.right.y_m - rho);
+  Eigen::Matrix3d jh = Eigen::Matrix3d::Zero();
+  jh(0, 0) = 1.0;
+  jh(1, 1) = jh(2, 1) = -1.0;
+  jh(1, 2) = -s * m.left.x_m + c * m.left.y_m;
+  jh(2, 2) = -s * m.right.x_m + c * m.right.y_m;
+  const Eigen::Matrix3d r =
+      Eigen::Vector3d(sq(config_.sigma_height_m), sq(config_.sigma_point_m), sq(config_.sigma_point_m))
+          .asDiagonal();
+  const Eigen::Vector3d innovation = z - h;
+  const Eigen::Matrix3d sm = jh * p_ * jh.transpose() + r;
+  const Eigen::LLT<Eigen::Matrix3d> llt(sm);
+  last_d2_ = innovation.dot(llt.solve(innovation));
+  if (!(last_d2_ <= config_.gate_chi2)) {
+    ++rejected_;
+    if (++rejections_in_a_row_ >= config_.reinit_after_rejections) {
+      initialise(m);
+      rejections_in_a_row_ = 0;
+      return BedUpdate::kReinitialised;
+    }
+    return BedUpdate::kRejected;
+  }
+  rejections_in_a_row_ = 0;
+  const Eigen::Matrix3d k = p_ * jh.transpose() * llt.solve(Eigen::Matrix3d::Identity());
+  x_ += k * innovation;
+  x_(2) = geometry::wrap_angle(x_(2));
+  const Eigen::Matrix3d i_kh = Eigen::Matrix3d::Identity() - k * jh;
+  p_ = i_kh * p_ * i_kh.transpose() + k * r * k.transpose();
+  ++accepted_;
+  return BedUpdate::kAccepted;
+}
+
+geometry::Pose2 TruckBedFilter::edge_at(const geometry::Point2& p) const {
+  const double c = std::cos(x_(2)), s = std::sin(x_(2));
+  const double d = c * p.x_m + s * p.y_m - x_(1);
+  return {p.x_m - d * c, p.y_m - d * s, x_(2)};
+}
+
+double TruckBedFilter::depth_of(const geometry::Point2& p) const {
+  return std::cos(x_(2)) * p.x_m + std::sin(x_(2)) * p.y_m - x_(1);
+}
+
+}  // namespace forklift::estimation

@@ -1,0 +1,83 @@
+#pragma once
+// The truck bed as a Kalman filter (seed 000, section VI): the bed's height above the ground and
+// its rear edge as a line in the site frame, n(yaw) . p = rho, with n = (cos yaw, sin yaw) the
+// direction into the bed. A conservative prior comes from the operator's volume of interest and a
+// nominal height; each detection of the two vertical LIDARs then gives the edge points they saw
+// (left and right) and the heights there. The measurement is nonlinear in yaw (an extended Kalman
+// filter); detections beyond the chi-square gate are counted and not used. Fixed size, no
+// allocation.
+#include <Eigen/Core>
+#include <cstdint>
+
+#include "geometry/pose2.hpp"
+
+namespace forklift::estimation {
+
+using BedVector = Eigen::Vector3d;  // height, rho, yaw
+using BedMatrix = Eigen::Matrix3d;
+
+struct BedPriorConfig {
+  double nominal_height_m = 1.0;  // seed 000: h_prior = 1 m
+  double sigma_height_m = 0.35;
+  double sigma_edge_m = 1.0;        // where along the line of sight the edge is
+  double sigma_yaw_rad = 0.35;
+  double edge_before_voi_m = 0.5;   // the edge is expected this far before the VOI's centre
+};
+
+struct BedMeasurement {
+  double stamp_s = 0.0;
+  geometry::Point2 left;   // the edge points the two scans found, site frame
+  geometry::Point2 right;
+  double height_m = 0.0;   // mean of the two
+};
+
+struct TruckBedFilterConfig {
+  double sigma_point_m = 0.01;   // an edge point along the bed's normal
+  double sigma_height_m = 0.01;
+  double drift_per_m = 0.01;     // odometry drift moves the edge estimate (per metre driven)
+  double gate_chi2 = 11.34;      // chi-square, 3 degrees of freedom, 99 %
+  std::uint32_t reinit_after_rejections = 15;
+};
+
+enum class BedUpdate : std::uint8_t { kAccepted, kRejected, kReinitialised, kNotInitialised };
+
+class TruckBedFilter {
+ public:
+  explicit TruckBedFilter(const TruckBedFilterConfig& config = {}) : config_(config) {}
+
+  // The prior from a volume of interest (its centre in the site frame) seen from the truck at
+  // `truck`: the bed faces the truck, its edge somewhat before the VOI.
+  void initialise_from_voi(const geometry::Point2& voi_centre, const geometry::Pose2& truck,
+                           const BedPriorConfig& prior);
+  void reset() { initialised_ = false; }
+  void predict(double distance_driven_m);
+  BedUpdate update(const BedMeasurement& m);
+
+  [[nodiscard]] bool initialised() const { return initialised_; }
+  [[nodiscard]] bool detected() const { return accepted_ > 0; }
+  [[nodiscard]] const BedVector& state() const { return x_; }
+  [[nodiscard]] const BedMatrix& covariance() const { return p_; }
+  [[nodiscard]] double height_m() const { return x_(0); }
+  [[nodiscard]] double yaw_rad() const { return x_(2); }
+  // The point of the edge line nearest to `p`, with the edge's inward direction as yaw.
+  [[nodiscard]] geometry::Pose2 edge_at(const geometry::Point2& p) const;
+  // Signed distance of `p` beyond the edge (positive = over the bed).
+  [[nodiscard]] double depth_of(const geometry::Point2& p) const;
+  [[nodiscard]] std::uint64_t accepted() const { return accepted_; }
+  [[nodiscard]] std::uint64_t rejected() const { return rejected_; }
+  [[nodiscard]] double last_mahalanobis2() const { return last_d2_; }
+
+ private:
+  void initialise(const BedMeasurement& m);
+
+  TruckBedFilterConfig config_;
+  BedVector x_ = BedVector::Zero();
+  BedMatrix p_ = BedMatrix::Identity();
+  bool initialised_ = false;
+  std::uint64_t accepted_ = 0;
+  std::uint64_t rejected_ = 0;
+  std::uint32_t rejections_in_a_row_ = 0;
+  double last_d2_ = 0.0;
+};
+
+}  // namespace forklift::estimation
