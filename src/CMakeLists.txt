@@ -31,7 +31,18 @@ file(GLOB SAFETY_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/safety/*.
 forklift_layer(forklift_control
   SOURCES ${ESTIMATION_SOURCES} ${CONTROL_SOURCES} ${SAFETY_SOURCES}
   INCLUDE_DIRS ${CMAKE_CURRENT_SOURCE_DIR}
-  PUBLIC_LIBS forklift_perception forklift_core forklift_vehicle Eigen3::Eigen)
+  PUBLIC_LIBS forklift_perception forklift_core forklift_vehicle Eigen3::Eigen
+  PRIVATE_LIBS ${OMPL_LIBRARIES})
+# OMPL stays inside control's .cpp files (no header of ours includes it), as SYSTEM so its headers
+# are not held to the project's warnings.
+target_include_directories(forklift_control SYSTEM PRIVATE ${OMPL_INCLUDE_DIRS})
+
+# mission: the engagement state machine, above estimation and control.
+file(GLOB MISSION_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/mission/*.cpp)
+forklift_layer(forklift_mission
+  SOURCES ${MISSION_SOURCES}
+  INCLUDE_DIRS ${CMAKE_CURRENT_SOURCE_DIR}
+  PUBLIC_LIBS forklift_control forklift_perception)
 
 file(GLOB SIM_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/sim/*.cpp)
 forklift_layer(forklift_sim
@@ -46,7 +57,7 @@ list(FILTER APP_SOURCES EXCLUDE REGEX ".*/main_forkliftd\\.cpp$")
 forklift_layer(forklift_app
   SOURCES ${APP_SOURCES}
   INCLUDE_DIRS ${CMAKE_CURRENT_SOURCE_DIR}
-  PUBLIC_LIBS forklift_control forklift_sim forklift_estop forklift_mast_sensor forklift_core
+  PUBLIC_LIBS forklift_mission forklift_control forklift_sim forklift_estop forklift_mast_sensor forklift_core
               forklift_hal forklift_hal_fake tomlplusplus::tomlplusplus spdlog::spdlog fmt::fmt nlohmann_json::nlohmann_json)
 
 add_executable(forkliftd app/main_forkliftd.cpp)

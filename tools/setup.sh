@@ -19,6 +19,7 @@ packages=(
   # libraries
   libspdlog-dev libfmt-dev libeigen3-dev libtomlplusplus-dev libcli11-dev nlohmann-json3-dev
   libgpiod-dev libmodbus-dev libusb-1.0-0-dev libsystemd-dev
+  libompl-dev libboost-serialization-dev libboost-filesystem-dev libboost-system-dev
   # tests and benchmarks
   libgtest-dev libgmock-dev libbenchmark-dev libglpk-dev
   # SocketCAN tests inside User-Mode Linux, and the DBC cross-check

@@ -3,5 +3,5 @@
 file(GLOB CONTROL_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
 forklift_test(unit_control
   SOURCES ${CONTROL_TEST_SOURCES}
-  LIBS forklift_control forklift_sim
+  LIBS forklift_mission forklift_control forklift_sim
   LABELS unit)
