@@ -52,6 +52,20 @@ forklift_layer(forklift_sim
               tomlplusplus::tomlplusplus Eigen3::Eigen)
 target_link_libraries(forklift_sim PUBLIC forklift_mast_sensor PRIVATE PkgConfig::MODBUS)
 
+# The default campaign's scenarios, built into the binaries (app/campaign.cpp).
+set(CAMPAIGN_SCENARIOS campaign_ground_epal campaign_ground_gma campaign_truck_pickup
+                       campaign_truck_place)
+set(CAMPAIGN_EMBED "")
+list(LENGTH CAMPAIGN_SCENARIOS CAMPAIGN_COUNT)
+foreach(name ${CAMPAIGN_SCENARIOS})
+  set(file ${PROJECT_SOURCE_DIR}/config/scenarios/${name}.toml)
+  file(READ ${file} text)
+  string(APPEND CAMPAIGN_EMBED "    {\"${name}\", R\"toml(${text})toml\"},\n")
+  set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${file})
+endforeach()
+configure_file(${PROJECT_SOURCE_DIR}/cmake/default_campaign.hpp.in
+               ${PROJECT_BINARY_DIR}/generated/default_campaign.hpp @ONLY)
+
 file(GLOB APP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/app/*.cpp)
 list(FILTER APP_SOURCES EXCLUDE REGEX ".*/main_forkliftd\\.cpp$")
 forklift_layer(forklift_app

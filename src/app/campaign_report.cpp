@@ -250,8 +250,9 @@ std::vector<std::size_t> thin(std::size_t n, std::size_t cap) {
   std::vector<std::size_t> out;
   if (n == 0) return out;
   const std::size_t stride = std::max<std::size_t>(1, (n + cap - 1) / cap);
-  for (std::size_t i = 0; i < n; i += stride) out.push_back(i);
-  if (out.back() != n - 1) out.push_back(n - 1);
+  std::size_t last = 0;
+  for (std::size_t i = 0; i < n; i += stride) out.push_back(last = i);
+  if (last != n - 1) out.push_back(n - 1);
   return out;
 }
 
@@ -416,6 +417,7 @@ json campaign_summary(const std::vector<TrialRecord>& records, const CampaignMet
       ++reasons[reason];
       failures.push_back({{"trial", r->trial},
                           {"seed", r->seed},
+                          {"campaign_seed", meta.seed},
                           {"reason", reason},
                           {"state", r->failure_state},
                           {"scenario", r->scenario.empty() ? meta.scenario : r->scenario},
@@ -861,9 +863,14 @@ std::string rerun_command(const json& failure) {
     for (char c : scenario) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
     scenario = q + "'";
   }
+  // A trial is its campaign's seed and its index (app/campaign.hpp: trial_seed), with the same
+  // controller.
+  const std::string controller = str_or(failure, "controller", "");
   return fmt::format(
-      "forkliftctl sim campaign --scenario {} --trial {} --seed {} --trace trace.jsonl", scenario,
-      failure.value("trial", -1), failure.value("seed", std::uint64_t{0}));
+      "forkliftctl sim campaign --scenario {} --trial {} --seed {}{} --trace trace.jsonl",
+      scenario, failure.value("trial", -1),
+      failure.value("campaign_seed", failure.value("seed", std::uint64_t{0})),
+      controller.empty() ? std::string() : " --controller " + controller);
 }
 
 std::string markdown_page(const json& summary, const std::vector<std::string>& figure_files) {

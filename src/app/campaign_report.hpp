@@ -50,7 +50,8 @@ std::string svg_trajectories(const std::vector<TrialRecord>& records, ColourBy b
 std::string svg_histogram(const std::vector<double>& values, const std::string& title,
                           const std::string& unit, int bins);
 
-// The command that re-runs one failure of a campaign_summary() alone with a trace.
+// The command that re-runs one failure of a campaign_summary() alone with a trace: the campaign's
+// seed and the trial's index select it (forkliftctl sim campaign --trial).
 std::string rerun_command(const nlohmann::json& failure);
 
 // README.md / index.html of a campaign folder: the headline figures, the per-case breakdown, the

@@ -19,6 +19,12 @@ ConfigError::ConfigError(std::string file, std::uint32_t line, std::uint32_t col
       line_(line),
       column_(column) {}
 
+geometry::Mount default_mount(std::string_view name) {
+  if (name == "left") return {0.0, 0.55, 0.5, 1.5707963267948966, 0.0, 0.0};
+  if (name == "right") return {0.0, -0.55, 0.5, 1.5707963267948966, 0.0, 0.0};
+  return {1.10, 0.264, -0.025, 0.0, 0.0, 0.0};
+}
+
 namespace {
 
 // One TOML table being read into a struct. Remembers which keys were read so that anything left
@@ -320,6 +326,12 @@ Config parse_config(const std::string& text, const std::string& path) {
   vehicle.read_positive("max_tilt_deg", config.vehicle.max_tilt_deg);
   vehicle.read_positive("stop_decel_mps2", config.vehicle.stop_decel_mps2);
   vehicle.read_positive("shutdown_timeout_s", config.vehicle.shutdown_timeout_s);
+  vehicle.read("encoder_counts_per_m", config.vehicle.encoder_counts_per_m);
+  if (config.vehicle.encoder_counts_per_m < 0.0) {
+    vehicle.fail(vehicle.node("encoder_counts_per_m")->source(),
+                 "'vehicle.encoder_counts_per_m' must be >= 0 (0: odometry from the speed)");
+  }
+  vehicle.read("use_gyro", config.vehicle.use_gyro);
   vehicle.reject_unknown();
 
   TableReader sim(section(top, "sim_truck"), "sim_truck", path);
@@ -355,6 +367,19 @@ Config parse_config(const std::string& text, const std::string& path) {
                            name, l.url, name));
     }
     one.read("intensity", l.intensity);
+    l.mount = default_mount(name);
+    constexpr double kDeg = 3.14159265358979323846 / 180.0;
+    double roll = l.mount.roll_rad / kDeg, pitch = l.mount.pitch_rad / kDeg,
+           yaw = l.mount.yaw_rad / kDeg;
+    one.read("mount_x_m", l.mount.x_m);
+    one.read("mount_y_m", l.mount.y_m);
+    one.read("mount_z_m", l.mount.z_m);
+    one.read("mount_roll_deg", roll);
+    one.read("mount_pitch_deg", pitch);
+    one.read("mount_yaw_deg", yaw);
+    l.mount.roll_rad = roll * kDeg;
+    l.mount.pitch_rad = pitch * kDeg;
+    l.mount.yaw_rad = yaw * kDeg;
     one.reject_unknown();
     config.lidars.push_back(l);
   }
@@ -367,6 +392,20 @@ Config parse_config(const std::string& text, const std::string& path) {
   bench.read_positive("default_duration_s", config.bench.default_duration_s);
   bench.read_positive("max_duration_s", config.bench.max_duration_s);
   bench.reject_unknown();
+
+  TableReader mission(section(top, "mission"), "mission", path);
+  mission.read("controller", config.mission.controller);
+  if (config.mission.controller != "steering-law" && config.mission.controller != "mpc") {
+    mission.fail(mission.node("controller")->source(),
+                 fmt::format("'mission.controller' = \"{}\": expected \"steering-law\" or \"mpc\"",
+                             config.mission.controller));
+  }
+  mission.read_positive("travel_speed_mps", config.mission.travel_speed_mps);
+  mission.read_positive("approach_speed_mps", config.mission.approach_speed_mps);
+  mission.read_positive("insertion_speed_mps", config.mission.insertion_speed_mps);
+  mission.read_positive("tine_length_m", config.mission.tine_length_m);
+  mission.read_positive("nominal_bed_height_m", config.mission.nominal_bed_height_m);
+  mission.reject_unknown();
 
   top.reject_unknown();
   return config;

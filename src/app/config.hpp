@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "geometry/carriage.hpp"
 #include "mast_sensor/poller.hpp"
 
 namespace forklift::app {
@@ -56,6 +57,8 @@ struct VehicleSection {
   double max_tilt_deg = 8.0;
   double stop_decel_mps2 = 1.0;     // requested deceleration for a controlled stop
   double shutdown_timeout_s = 5.0;  // --run-for / SIGTERM: longest wait for standstill
+  double encoder_counts_per_m = 1000.0;  // odometry from the wheel report's encoder (0: speed)
+  bool use_gyro = true;                  // heading from the yaw-rate report
 };
 
 struct SimTruckSection {
@@ -68,6 +71,22 @@ struct LidarSection {
   std::string name;        // "tine" (horizontal, pallets), "left" / "right" (vertical, truck beds)
   std::string url;         // tcp://HOST:PORT, serial:///dev/ttyACM0, usb://SERIAL, sim:NAME
   bool intensity = false;  // ME (range + intensity) instead of MD
+  geometry::Mount mount;   // on the carriage (mount_* keys; forkliftctl calibrate writes them)
+};
+
+// The default mounting of each LIDAR (docs/sim-scene.md): the tine LIDAR on the left tine, 0.1 m
+// behind the tip of a 1.2 m tine, its plane at the tine's mid-thickness; the vertical ones on
+// the carriage sides, 0.5 m above the tine top, rolled to scan the vertical plane.
+geometry::Mount default_mount(std::string_view name);
+
+// What the missions drive with.
+struct MissionSection {
+  std::string controller = "steering-law";  // "steering-law" (seed 000) or "mpc" (seed 003)
+  double travel_speed_mps = 0.8;
+  double approach_speed_mps = 0.45;
+  double insertion_speed_mps = 0.15;
+  double tine_length_m = 1.2;
+  double nominal_bed_height_m = 1.0;  // the truck-bed filter's prior (seed 000: 1 m)
 };
 
 struct SimSection {
@@ -122,6 +141,7 @@ struct Config {
   GpioSection gpio;
   MastSensorSection mast_sensor;
   BenchSection bench;
+  MissionSection mission;
 };
 
 // Reads and validates a configuration file. Throws ConfigError.

@@ -17,17 +17,34 @@ const char* to_string(LoopPhase phase) {
   return "unknown";
 }
 
+namespace {
+
+estimation::OdometryConfig odometry_config(const ControlLoopParams& p) {
+  estimation::OdometryConfig c;
+  c.wheelbase_m = p.wheelbase_m;
+  c.heel_offset_m = p.heel_offset_m;
+  c.encoder_counts_per_m = p.encoder_counts_per_m;
+  c.use_gyro = p.use_gyro;
+  return c;
+}
+
+}  // namespace
+
 ControlLoop::ControlLoop(vehicle::VehicleLink& link, const ControlLoopParams& params,
-                         core::EventLog& log, LidarFeed* lidars, const SafetyIo& io)
+                         core::EventLog& log, LidarFeed* lidars, const SafetyIo& io,
+                         control::PlannerPort* planner)
     : link_(link),
       lidars_(lidars),
       io_(io),
       params_(params),
       log_(log),
       bench_(params.limits),
-      odometry_(params.wheelbase_m, params.heel_offset_m),
+      odometry_(odometry_config(params)),
+      mission_(params.mission),
+      planner_(planner),
       supervisor_(params.safety_limits, params.safety_timeouts),
       bus_off_(params.bus_off) {
+  odometry_.reset(params.initial_pose);
   io_status_.estop_configured = io_.estop != nullptr;
   io_status_.relay_configured = io_.relay != nullptr;
   io_status_.beacon_configured = io_.beacon != nullptr;
@@ -78,6 +95,14 @@ constexpr std::array<const char*, 12> kLatchedText = {
     "safety: stopped and latched: CAN bus-off; motion needs forkliftctl reset",
     "safety: stopped and latched: shutdown"};
 static_assert(static_cast<std::size_t>(safety::Reason::kShutdown) + 1 == kStoppingText.size());
+
+// One static text per mission state (mission::State order).
+constexpr std::array<const char*, 12> kMissionStateText = {
+    "mission: idle",     "mission: scanning",          "mission: approaching",
+    "mission: aligning", "mission: inserting",         "mission: lifting",
+    "mission: backing out", "mission: placing",        "mission: lowering",
+    "mission: done",     "mission: failed",            "mission: aborted"};
+static_assert(static_cast<std::size_t>(mission::State::kAborted) + 1 == kMissionStateText.size());
 
 const char* reason_text(const std::array<const char*, 12>& table, safety::Reason reason) {
   const auto i = static_cast<std::size_t>(reason);
@@ -172,13 +197,103 @@ bool ControlLoop::push_command(const control::OperatorCommand& command) {
   return commands_.try_push(command);
 }
 
+bool ControlLoop::push_mission(const MissionCommand& command) {
+  return missions_.try_push(command);
+}
+
 void ControlLoop::take_commands(double now_s, bool& reset) {
   control::OperatorCommand command;
   while (commands_.try_pop(command)) {
     ++operator_commands_;
     if (phase_ != LoopPhase::kRunning) continue;  // shutting down: nothing new starts
     if (command.kind == control::OperatorCommand::Kind::kReset) reset = true;
+    // A stop ends a mission too; a bench command while one runs is not for the truck.
+    if (command.kind == control::OperatorCommand::Kind::kStop) mission_.abort(now_s);
+    if (mission_.running() && (command.kind == control::OperatorCommand::Kind::kJog ||
+                               command.kind == control::OperatorCommand::Kind::kMast)) {
+      continue;
+    }
     bench_.apply(command, now_s);
+  }
+  MissionCommand m;
+  while (missions_.try_pop(m)) {
+    ++operator_commands_;
+    if (m.kind == MissionCommand::Kind::kAbort) {
+      mission_.abort(now_s);
+    } else if (phase_ == LoopPhase::kRunning && mission_.start(m.directive, now_s)) {
+      bench_.cancel();
+    }
+  }
+}
+
+void ControlLoop::update_odometry(const vehicle::VehicleFeedback& fb) {
+  if (fb.wheel_rx_s <= last_wheel_rx_s_) return;
+  estimation::OdometrySample sample;
+  sample.stamp_s = fb.wheel_rx_s;
+  sample.speed_mps = fb.wheel.speed_mps;
+  sample.has_encoder = params_.encoder_counts_per_m > 0.0;
+  sample.encoder_ticks = fb.wheel.encoder_ticks;
+  sample.steer_rad = fb.steering.angle_rad;
+  // The gyro's report of the same cycle (both at 100 Hz); an old one is no rate at all.
+  sample.has_yaw_rate = fb.yaw_rx_s > 0.0 && std::abs(fb.wheel_rx_s - fb.yaw_rx_s) < 0.03;
+  sample.yaw_rate_radps = fb.yaw.yaw_rate_radps;
+  odometry_.update(sample);
+  last_wheel_rx_s_ = fb.wheel_rx_s;
+  history_.push({fb.wheel_rx_s, odometry_.pose(), {fb.mast.height_m, fb.mast.tilt_angle_rad}});
+}
+
+void ControlLoop::place_detections() {
+  pallet_obs_count_ = 0;
+  bed_obs_count_ = 0;
+  if (lidars_ == nullptr) return;
+  for (const perception::PerceptionEvent& ev : lidars_->events()) {
+    if (ev.pallet_tried && ev.pallet.detected && pallet_obs_count_ < kMaxObservations) {
+      const auto at = history_.at(ev.pallet_capture_s);
+      if (!at) {
+        ++unplaced_;
+        continue;
+      }
+      const Eigen::Isometry3d sensor =
+          geometry::sensor_in_site(at->vehicle, at->mast, params_.mounts[kTineLidar]);
+      const geometry::PlacedDetection p =
+          geometry::place_in_site(sensor, {ev.pallet.x_m, ev.pallet.y_m, ev.pallet.yaw_rad});
+      mission::PalletObservation& o = pallet_obs_[pallet_obs_count_++];
+      o.capture_s = ev.pallet_capture_s;
+      o.z_m = p.z_m;
+      o.range_m = std::hypot(ev.pallet.x_m, ev.pallet.y_m);
+      o.site = ev.pallet;
+      o.site.x_m = p.pose.x_m;
+      o.site.y_m = p.pose.y_m;
+      o.site.yaw_rad = p.pose.yaw_rad;
+      ++pallet_detections_;
+    }
+    if (ev.truck_tried && ev.truck.detected && bed_obs_count_ < kMaxObservations) {
+      const auto at = history_.at(ev.truck_capture_s);
+      if (!at) {
+        ++unplaced_;
+        continue;
+      }
+      estimation::BedMeasurement& b = bed_obs_[bed_obs_count_++];
+      b.stamp_s = ev.truck_capture_s;
+      b.left = geometry::transform(at->vehicle, {ev.truck.left.point.x(), ev.truck.left.point.y()});
+      b.right =
+          geometry::transform(at->vehicle, {ev.truck.right.point.x(), ev.truck.right.point.y()});
+      b.height_m = ev.truck.height_m;
+      ++bed_detections_;
+    }
+  }
+}
+
+void ControlLoop::log_mission(double now_s) {
+  const mission::MissionStatus& m = mission_.status();
+  if (m.state == last_mission_state_) return;
+  last_mission_state_ = m.state;
+  // The reasons are static strings without braces: safe as a format of their own.
+  if (m.state == mission::State::kFailed) {
+    log_.post(now_s, core::LogLevel::kWarn, "mission failed (reason follows)");
+    log_.post(now_s, core::LogLevel::kWarn, m.failure);
+  } else {
+    log_.post(now_s, core::LogLevel::kInfo, kMissionStateText[static_cast<std::size_t>(m.state)]);
   }
 }
 
@@ -227,12 +342,10 @@ void ControlLoop::log_transitions(double now_s, const safety::Output& out) {
 void ControlLoop::step(double now_s, std::uint64_t cycle, bool late) {
   link_.poll(now_s);
   const vehicle::VehicleFeedback& fb = link_.feedback();
-  if (fb.wheel_rx_s > last_wheel_rx_s_) {
-    odometry_.update(fb.wheel_rx_s, fb.wheel.speed_mps, fb.steering.angle_rad);
-    last_wheel_rx_s_ = fb.wheel_rx_s;
-  }
+  update_odometry(fb);
   if (late) ++late_cycles_;
   if (lidars_ != nullptr) lidars_->poll(now_s);
+  place_detections();
 
   bool reset = false;
   take_commands(now_s, reset);
@@ -240,10 +353,35 @@ void ControlLoop::step(double now_s, std::uint64_t cycle, bool late) {
     phase_ = LoopPhase::kStopping;
     shutdown_started_s_ = now_s;
     bench_.cancel();
+    mission_.abort(now_s);
     log_.post(now_s, core::LogLevel::kInfo, "shutdown: bringing the truck to a stop");
   }
 
-  const control::Setpoint setpoint = bench_.setpoint(now_s);
+  // The mission: estimation (its filters), decisions, the setpoint it wants.
+  if (std::abs(fb.wheel.speed_mps) > kStillMps) still_since_s_ = now_s;
+  if (!mission_stalled_.load(std::memory_order_relaxed)) {
+    mission::MissionInputs mi;
+    mi.now_s = now_s;
+    mi.vehicle = odometry_.pose();
+    mi.speed_mps = fb.wheel.speed_mps;
+    mi.steer_rad = fb.steering.angle_rad;
+    mi.standing = now_s - still_since_s_ >= kStillForS;
+    mi.mast = {fb.mast.height_m, fb.mast.tilt_angle_rad};
+    mi.safety_normal = safety_normal_;
+    mi.load_kg = io_status_.mast_sensor_fresh ? io_status_.mast_sensor.reading.load_mass_kg : -1.0;
+    mi.pallets = {pallet_obs_.data(), pallet_obs_count_};
+    mi.beds = {bed_obs_.data(), bed_obs_count_};
+    mi.plan = planner_ != nullptr ? planner_->poll() : nullptr;
+    mission_out_ = mission_.step(mi);
+    if (mission_out_.plan_requested && planner_ != nullptr) {
+      (void)planner_->submit(mission_out_.plan_request);
+    }
+    if (lidars_ != nullptr) lidars_->request(mission_out_.perception);
+  }
+  log_mission(now_s);
+
+  const control::Setpoint setpoint =
+      mission_out_.active ? mission_out_.setpoint : bench_.setpoint(now_s);
   safety::Inputs in;
   in.now_s = now_s;
   in.cycle_late = late;
@@ -262,6 +400,9 @@ void ControlLoop::step(double now_s, std::uint64_t cycle, bool late) {
   // Driving towards a pallet (approach, insertion) is done by what the tine LIDAR sees: the truck
   // must not go on without it. A configuration without one cannot approach at all.
   in.lidars[kTineLidar].required = setpoint.motion && setpoint.mode != control::JogMode::kTravel;
+  // A running mission is the command source: its heartbeat must keep coming.
+  in.command_source.required = mission_out_.active;
+  in.command_source.last_s = mission_out_.heartbeat_s;
   safety::Request request;
   request.mode = speed_mode(setpoint.mode);
   request.engage = phase_ != LoopPhase::kStopped;
@@ -271,6 +412,7 @@ void ControlLoop::step(double now_s, std::uint64_t cycle, bool late) {
   request.lift_mps = setpoint.lift_mps;
   request.tilt_rad = setpoint.tilt_rad;
   const safety::Output out = supervisor_.step(in, request);
+  safety_normal_ = out.state == safety::State::kNormal;
   log_transitions(now_s, out);
 
   if (phase_ == LoopPhase::kStopping) {
@@ -325,6 +467,13 @@ void ControlLoop::step(double now_s, std::uint64_t cycle, bool late) {
   s.bus_off_flapping = bus_off_.flapping();
   s.odometry = odometry_.pose();
   s.odometry_distance_m = odometry_.distance_m();
+  s.odometry_covariance = odometry_.covariance();
+  s.gyro_bias_radps = odometry_.gyro_bias_radps();
+  s.mission = mission_.status();
+  s.mission_active = mission_out_.active;
+  s.pallet_detections = pallet_detections_;
+  s.bed_detections = bed_detections_;
+  s.unplaced_detections = unplaced_;
   s.setpoint = setpoint;
   s.jog_remaining_s = bench_.jog_remaining_s(now_s);
   s.operator_commands = operator_commands_;

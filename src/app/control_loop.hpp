@@ -7,14 +7,17 @@
 #include <cstdint>
 
 #include "app/lidar_set.hpp"
+#include "control/approach_planner.hpp"
 #include "control/bench_commander.hpp"
 #include "core/event_log.hpp"
 #include "core/spsc_ring.hpp"
 #include "core/triple_buffer.hpp"
 #include "estimation/odometry.hpp"
+#include "estimation/pose_history.hpp"
 #include "estop/estop_input.hpp"
 #include "estop/safety_outputs.hpp"
 #include "mast_sensor/poller.hpp"
+#include "mission/mission.hpp"
 #include "safety/supervisor.hpp"
 #include "vehicle/bus_off_policy.hpp"
 #include "vehicle/vehicle_link.hpp"
@@ -27,6 +30,16 @@ struct ControlLoopParams {
   safety::Timeouts safety_timeouts{};
   double wheelbase_m = 1.6;
   double heel_offset_m = 0.45;      // drive axle centre to tine heel, along +x
+  // Odometry from the encoder and the gyro when the truck reports them (its wheelbase and heel
+  // offset are the two above).
+  double encoder_counts_per_m = 1000.0;
+  bool use_gyro = true;
+  // Where the three LIDARs are on the carriage, as calibrated: detections are placed with these.
+  std::array<geometry::Mount, kMaxLidars> mounts{};
+  mission::MissionConfig mission{};
+  // Where the truck stands in the site frame when the loop starts (the tine heel): odometry
+  // starts there.
+  geometry::Pose2 initial_pose{};
   double shutdown_timeout_s = 5.0;  // longest wait for standstill when shutting down
   double horn_s = 0.5;              // the horn sounds this long when the truck becomes engaged
   vehicle::BusOffPolicyConfig bus_off{};
@@ -64,6 +77,13 @@ struct SafetyIoStatus {
 enum class LoopPhase : std::uint8_t { kRunning, kStopping, kStopped };
 const char* to_string(LoopPhase phase);
 
+// A mission directive from the command server.
+struct MissionCommand {
+  enum class Kind : std::uint8_t { kStart, kAbort };
+  Kind kind = Kind::kAbort;
+  mission::Directive directive{};
+};
+
 // The loop's latest state, published every cycle for the status command. Plain data.
 struct LoopStatus {
   double stamp_s = 0.0;
@@ -88,6 +108,13 @@ struct LoopStatus {
   bool bus_off_flapping = false;
   estimation::Pose2 odometry{};
   double odometry_distance_m = 0.0;
+  Eigen::Matrix3d odometry_covariance = Eigen::Matrix3d::Zero();
+  double gyro_bias_radps = 0.0;
+  mission::MissionStatus mission{};
+  bool mission_active = false;
+  std::uint64_t pallet_detections = 0;   // single-scan detections placed in the site frame
+  std::uint64_t bed_detections = 0;
+  std::uint64_t unplaced_detections = 0;  // no pose in the history for their capture time
   control::Setpoint setpoint{};
   double jog_remaining_s = 0.0;
   std::uint64_t operator_commands = 0;
@@ -97,15 +124,21 @@ struct LoopStatus {
 
 class ControlLoop {
  public:
-  // `lidars` may be null (no LIDAR configured); it must outlive the loop otherwise.
+  // `lidars` may be null (no LIDAR configured), `planner` too (missions then fail to plan); both
+  // must outlive the loop otherwise.
   ControlLoop(vehicle::VehicleLink& link, const ControlLoopParams& params, core::EventLog& log,
-              LidarFeed* lidars = nullptr, const SafetyIo& io = {});
+              LidarFeed* lidars = nullptr, const SafetyIo& io = {},
+              control::PlannerPort* planner = nullptr);
 
   // Loop thread. `late`: this cycle missed its deadline (the executor skipped ahead).
   void step(double now_s, std::uint64_t cycle, bool late = false);
 
   // Command-server thread (the only producer). False when the queue is full.
   bool push_command(const control::OperatorCommand& command);
+  bool push_mission(const MissionCommand& command);
+  // Test-only fault: the mission stops being stepped (its last output held), as a hung mission
+  // would; the supervisor must stop the truck on the missing heartbeat.
+  void stall_mission(bool stalled) { mission_stalled_.store(stalled, std::memory_order_relaxed); }
   // Any thread: bring the truck to a controlled stop, disable it, then report stopped().
   void request_shutdown() { shutdown_requested_.store(true, std::memory_order_release); }
   [[nodiscard]] bool stopped() const { return stopped_.load(std::memory_order_acquire); }
@@ -114,6 +147,10 @@ class ControlLoop {
 
  private:
   void take_commands(double now_s, bool& reset);
+  void update_odometry(const vehicle::VehicleFeedback& fb);
+  void log_mission(double now_s);
+  // Perception's results of this tick, placed in the site frame for the mission.
+  void place_detections();
   void log_transitions(double now_s, const safety::Output& out);
   // Reads the e-stop input and the mast sensor into the supervisor's inputs.
   void read_safety_inputs(double now_s, safety::Inputs& in);
@@ -128,9 +165,29 @@ class ControlLoop {
   core::EventLog& log_;
   control::BenchCommander bench_;
   estimation::Odometry odometry_;
+  estimation::PoseHistory history_;
+  mission::Mission mission_;
+  control::PlannerPort* planner_;
   safety::Supervisor supervisor_;
   vehicle::BusOffPolicy bus_off_;
   core::SpscRing<control::OperatorCommand, 64> commands_;
+  core::SpscRing<MissionCommand, 16> missions_;
+  std::atomic<bool> mission_stalled_{false};
+  mission::MissionOutputs mission_out_{};
+  static constexpr std::size_t kMaxObservations = 16;
+  std::array<mission::PalletObservation, kMaxObservations> pallet_obs_{};
+  std::size_t pallet_obs_count_ = 0;
+  std::array<estimation::BedMeasurement, kMaxObservations> bed_obs_{};
+  std::size_t bed_obs_count_ = 0;
+  std::uint64_t pallet_detections_ = 0;
+  std::uint64_t bed_detections_ = 0;
+  std::uint64_t unplaced_ = 0;
+  bool safety_normal_ = false;
+  // Standing: the wheel below kStillMps for kStillForS (the mission waits for it between moves).
+  static constexpr double kStillMps = 0.005;
+  static constexpr double kStillForS = 0.2;
+  double still_since_s_ = 0.0;
+  mission::State last_mission_state_ = mission::State::kIdle;
   core::TripleBuffer<LoopStatus> status_;
   std::atomic<bool> shutdown_requested_{false};
   std::atomic<bool> stopped_{false};

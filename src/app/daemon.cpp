@@ -16,6 +16,7 @@
 #include "app/device_factory.hpp"
 #include "app/lidar_set.hpp"
 #include "app/logging.hpp"
+#include "app/loop_params.hpp"
 #include "app/status_json.hpp"
 #include "app/watchdog_gate.hpp"
 #include "core/loop_executor.hpp"
@@ -27,31 +28,6 @@ namespace forklift::app {
 namespace {
 
 constexpr double kDegToRad = M_PI / 180.0;
-
-ControlLoopParams loop_params(const Config& c) {
-  ControlLoopParams p;
-  p.limits.max_speed_mps = c.vehicle.max_speed_mps;
-  p.limits.max_steer_rad = c.vehicle.max_steer_deg * kDegToRad;
-  p.limits.max_lift_mps = c.vehicle.max_lift_mps;
-  p.limits.max_tilt_rad = c.vehicle.max_tilt_deg * kDegToRad;
-  p.limits.max_duration_s = c.bench.max_duration_s;
-  p.wheelbase_m = c.vehicle.wheelbase_m;
-  p.heel_offset_m = c.vehicle.heel_offset_m;
-  p.safety_timeouts.feedback_s = c.vehicle.feedback_timeout_s;
-  p.safety_timeouts.system_state_s = c.vehicle.state_timeout_s;
-  p.safety_limits.max_speed_mps[0] = c.vehicle.max_speed_mps;
-  p.safety_limits.max_speed_mps[1] = std::min(c.vehicle.max_speed_mps, 0.5);
-  p.safety_limits.max_speed_mps[2] = std::min(c.vehicle.max_speed_mps, 0.2);
-  p.safety_limits.max_steer_rad = c.vehicle.max_steer_deg * kDegToRad;
-  p.safety_limits.max_lift_mps = c.vehicle.max_lift_mps;
-  p.safety_limits.max_tilt_rad = c.vehicle.max_tilt_deg * kDegToRad;
-  p.safety_limits.min_tilt_rad = -c.vehicle.max_tilt_deg * kDegToRad;
-  p.safety_limits.stop_decel_mps2 = c.vehicle.stop_decel_mps2;
-  p.shutdown_timeout_s = c.vehicle.shutdown_timeout_s;
-  p.safety_timeouts.mast_sensor_s = c.mast_sensor.stale_s;
-  p.horn_s = c.gpio.horn_s;
-  return p;
-}
 
 // The safety devices of the configuration, as drivers over the lines and the Modbus client that
 // build_devices() opened. Members are optional: what the configuration does not fit stays empty.

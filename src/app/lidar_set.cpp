@@ -55,23 +55,32 @@ void LidarSet::stop() {
   for (Sensor& s : sensors_) s.thread->stop();
 }
 
+void note_scan(LidarLoopState& st, double stamp_s, double now_s, std::uint16_t points,
+               std::uint16_t valid_points) {
+  if (st.scans > 0 && stamp_s > st.last_stamp_s) {
+    const double rate = 1.0 / (stamp_s - st.last_stamp_s);
+    st.rate_hz = st.rate_hz == 0.0 ? rate : 0.9 * st.rate_hz + 0.1 * rate;
+  }
+  st.last_stamp_s = stamp_s;
+  st.last_arrival_s = now_s;
+  st.points = points;
+  st.valid_points = valid_points;
+  ++st.scans;
+}
+
+std::uint16_t valid_points(const hokuyo::Scan& scan) {
+  std::uint16_t valid = 0;
+  for (std::size_t k = 0; k < scan.count; ++k) {
+    if (scan.valid(k)) ++valid;
+  }
+  return valid;
+}
+
 void LidarSet::poll(double now_s) {
   for (std::size_t i = 0; i < sensors_.size(); ++i) {
     LidarLoopState& st = state_[sensors_[i].slot];
     while (const hokuyo::Scan* scan = sensors_[i].pool->front()) {
-      if (st.scans > 0 && scan->stamp_s > st.last_stamp_s) {
-        const double rate = 1.0 / (scan->stamp_s - st.last_stamp_s);
-        st.rate_hz = st.rate_hz == 0.0 ? rate : 0.9 * st.rate_hz + 0.1 * rate;
-      }
-      st.last_stamp_s = scan->stamp_s;
-      st.last_arrival_s = now_s;
-      st.points = scan->count;
-      std::uint16_t valid = 0;
-      for (std::size_t k = 0; k < scan->count; ++k) {
-        if (scan->valid(k)) ++valid;
-      }
-      st.valid_points = valid;
-      ++st.scans;
+      note_scan(st, scan->stamp_s, now_s, scan->count, valid_points(*scan));
       sensors_[i].pool->release();
     }
   }

@@ -5,6 +5,7 @@
 // command-server thread reads each session's status (status_json).
 #include <array>
 #include <memory>
+#include <span>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <string_view>
@@ -15,6 +16,7 @@
 #include "hokuyo/scan_pool.hpp"
 #include "hokuyo/sensor_thread.hpp"
 #include "hokuyo/session.hpp"
+#include "perception/scan_processor.hpp"
 
 namespace forklift::app {
 
@@ -39,14 +41,26 @@ struct LidarLoopState {
   double rate_hz = 0.0;            // smoothed scan rate
 };
 
-// What the loop needs of the LIDARs: a poll per tick and each slot's state. LidarSet is the real
-// one; lock-step tests supply scans on virtual time through their own.
+// A scan reached the loop at now_s: the slot's counters and its smoothed rate.
+void note_scan(LidarLoopState& state, double stamp_s, double now_s, std::uint16_t points,
+               std::uint16_t valid_points);
+
+// Steps of `scan` with a range.
+std::uint16_t valid_points(const hokuyo::Scan& scan);
+
+// What the loop needs of the LIDARs: a poll per tick, each slot's state and what perception found
+// in the scans. The daemon's PerceptionStage and the campaign's simulated feed are the real ones;
+// lock-step tests supply scans on virtual time through their own.
 class LidarFeed {
  public:
   virtual ~LidarFeed() = default;
-  // Loop thread: takes every scan that arrived. Allocation-free.
+  // Loop thread: takes every scan (or perception result) that arrived. Allocation-free.
   virtual void poll(double now_s) = 0;
   [[nodiscard]] virtual const std::array<LidarLoopState, kMaxLidars>& loop_state() const = 0;
+  // What perception made of the scans the last poll() took (none without a perception stage).
+  [[nodiscard]] virtual std::span<const perception::PerceptionEvent> events() const { return {}; }
+  // Loop thread: what the mission wants perception to look for from now on.
+  virtual void request(const perception::PerceptionRequest& /*request*/) {}
 };
 
 class LidarSet final : public LidarFeed {
@@ -70,6 +84,10 @@ class LidarSet final : public LidarFeed {
 
   // Command-server thread only: each sensor's session status.
   nlohmann::json status_json();
+
+  // The perception stage's side: sensor `i`'s pool (its consumer), slot and name.
+  [[nodiscard]] hokuyo::ScanPool<8>& pool(std::size_t i) { return *sensors_[i].pool; }
+  [[nodiscard]] std::size_t slot(std::size_t i) const { return sensors_[i].slot; }
 
  private:
   struct Sensor {

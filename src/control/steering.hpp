@@ -60,9 +60,13 @@ class SteeringController {
 // gains, so a point ahead of the axle cannot be held on a line backwards (the path tracker steers
 // reversing manoeuvres on a point behind the axle). The command is clamped and rate-limited to
 // the geometry's limits.
+// The defaults are for the tine tips (d = 1.65 m, L = 1.6 m): the lead already damps the heading,
+// so K_theta is small; the closed loop's modes are then about -1.0 and -1.5 per metre (an error
+// shrinks e-fold every 0.7-1 m travelled), where K_y = 1.2, K_theta = 2 would leave a slow mode of
+// -0.36 per metre (docs/closed-loop.md).
 struct SteeringLawGains {
-  double k_y = 1.2;      // rad per rad of atan(e_y / 1 m)
-  double k_theta = 2.0;  // rad per rad
+  double k_y = 2.4;      // rad per rad of atan(e_y / 1 m)
+  double k_theta = 0.1;  // rad per rad
 };
 
 class SteeringLaw final : public SteeringController {

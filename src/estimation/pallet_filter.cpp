@@ -77,7 +77,9 @@ PalletUpdate PalletFilter::update(const PalletMeasurement& m) {
   last_d2_ = innovation.dot(llt.solve(innovation));
   if (!(last_d2_ <= config_.gate_chi2)) {
     ++rejected_;
-    if (++rejections_in_a_row_ >= config_.reinit_after_rejections) {
+    const bool same_face =
+        std::abs(geometry::wrap_angle(m.face.yaw_rad - x_(2))) <= config_.reinit_max_yaw_change_rad;
+    if (++rejections_in_a_row_ >= config_.reinit_after_rejections && same_face) {
       // Consistently elsewhere: the estimate is what is wrong, not the detections.
       initialise(m, r);
       ++reinits_;

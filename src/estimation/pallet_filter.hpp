@@ -48,6 +48,9 @@ struct PalletFilterConfig {
   double drift_yaw_per_s = 0.0003;
   double gate_chi2 = 15.09;  // chi-square, 5 degrees of freedom, 99 %
   std::uint32_t reinit_after_rejections = 15;
+  // A restart takes only a detection turned less than this from the estimate: a run of
+  // detections of another face (a side, a face seen from behind) must not become the pallet.
+  double reinit_max_yaw_change_rad = 0.35;
 };
 
 enum class PalletUpdate : std::uint8_t { kAccepted, kRejected, kReinitialised, kNotInitialised };

@@ -36,7 +36,7 @@ struct BatchResult {
 
 class BatchDetector {
  public:
-  static constexpr std::size_t kCapacity = 64;
+  static constexpr std::size_t kCapacity = 256;  // a 0.2 m sweep at 0.05 m/s and 40 Hz is 160
   explicit BatchDetector(BatchConfig config = {}) : config_(config) {}
 
   void clear() { count_ = 0; }

@@ -168,9 +168,11 @@ bool PalletDetector::refit_by_columns(const PalletFeatures& f, Vec2& centre, Vec
 PalletDetection PalletDetector::detect_edgefind(const PointSet& voi_points, const Voi& voi,
                                                 double increment) {
   PalletDetection d;
-  const double bearing = std::atan2(voi.y_m, voi.x_m);
-  EdgeSweep sweep{config_.edge_nu, bearing - config_.sweep_half_span_rad,
-                  bearing + config_.sweep_half_span_rad, config_.edge_normals, config_.selection};
+  const double centre_normal = voi.has_normal ? voi.normal_rad : std::atan2(voi.y_m, voi.x_m);
+  const double normal_span =
+      voi.has_normal ? voi.normal_half_span_rad : config_.sweep_half_span_rad;
+  EdgeSweep sweep{config_.edge_nu, centre_normal - normal_span, centre_normal + normal_span,
+                  config_.edge_normals, config_.selection};
   const auto edge = edge_find(sweep, voi_points.view(), ws_);
   if (!edge) {
     d.reason = kEdgeFailed;
@@ -338,11 +340,13 @@ PalletDetection PalletDetector::detect_hough(const PointSet& voi_points, const V
                                              double increment) {
   PalletDetection d;
   const Vec2 c{voi.x_m, voi.y_m};
-  const double bearing = std::atan2(c.y(), c.x());
+  const double bearing = voi.has_normal ? voi.normal_rad : std::atan2(c.y(), c.x());
+  const double normal_span =
+      voi.has_normal ? voi.normal_half_span_rad : config_.sweep_half_span_rad;
   const double range = c.norm();
   const auto face =
-      hough_.estimate(voi_points.view(), bearing - config_.sweep_half_span_rad,
-                      bearing + config_.sweep_half_span_rad, std::max(0.0, range - voi.radius_m),
+      hough_.estimate(voi_points.view(), bearing - normal_span, bearing + normal_span,
+                      std::max(0.0, range - voi.radius_m),
                       range + voi.radius_m, range * std::abs(increment));
   if (!face) {
     d.reason = face.error().what;

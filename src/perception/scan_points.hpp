@@ -11,11 +11,17 @@
 
 namespace forklift::perception {
 
-// A volume of interest: a disc in the sensor frame (CONTRACTS.md: x, y, r).
+// A volume of interest: a disc in the sensor frame (CONTRACTS.md: x, y, r). Beyond the contract,
+// the face's orientation may be known (a pallet being tracked, or its other face wanted): the
+// face normals searched are then those within normal_half_span_rad of normal_rad (the direction
+// into the pallet, sensor frame) instead of those around the disc's bearing.
 struct Voi {
   double x_m = 0.0;
   double y_m = 0.0;
   double radius_m = 0.0;
+  bool has_normal = false;
+  double normal_rad = 0.0;
+  double normal_half_span_rad = 0.35;
 };
 
 // A point set with the index of the beam each point came from, in scan order.

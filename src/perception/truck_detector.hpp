@@ -90,6 +90,13 @@ class TruckDetector {
   TruckDetection detect(const hokuyo::Scan& left, const hokuyo::Scan& right);
   TruckSide detect_side(const hokuyo::Scan& scan, const VerticalLidarMount& mount);
   [[nodiscard]] const TruckDetectorConfig& config() const { return config_; }
+  // Where the sensors are now (they ride on the carriage) and what the estimate expects.
+  void reconfigure(const VerticalLidarMount& left, const VerticalLidarMount& right,
+                   const TruckPrior& prior) {
+    config_.left = left;
+    config_.right = right;
+    config_.prior = prior;
+  }
 
  private:
   TruckDetectorConfig config_;

@@ -36,6 +36,11 @@ void ForkliftModel::set_pose(double x_m, double y_m, double yaw_rad) {
   state_.yaw_rad = yaw_rad;
 }
 
+void ForkliftModel::set_mast(double height_m, double tilt_rad) {
+  state_.mast_height_m = std::clamp(height_m, params_.min_height_m, params_.max_height_m);
+  state_.tilt_rad = std::clamp(tilt_rad, params_.min_tilt_rad, params_.max_tilt_rad);
+}
+
 double ForkliftModel::turning_radius_m(double steering_angle_rad) const {
   const double t = std::tan(steering_angle_rad);
   if (t == 0.0) return std::numeric_limits<double>::infinity();

@@ -102,6 +102,8 @@ class ForkliftModel {
 
   // Places the truck (e.g. at a scenario's start pose); speed, sensors and mast are unchanged.
   void set_pose(double x_m, double y_m, double yaw_rad);
+  // Sets the mast (a trial that starts with a pallet on raised tines), within its range.
+  void set_mast(double height_m, double tilt_rad);
 
   [[nodiscard]] const ForkliftState& state() const { return state_; }
   [[nodiscard]] const ForkliftModelParams& params() const { return params_; }

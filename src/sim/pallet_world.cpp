@@ -148,6 +148,18 @@ void PalletWorld::place_pallet() {
   caster_->set_pose(pallet_index_, p.position, p.yaw_rad);
 }
 
+void PalletWorld::attach_to_tines(const ForkliftState& truck, double face_offset_m) {
+  if (pallet_index_ < 0) return;
+  const geometry::Pose2 vehicle{truck.x_m, truck.y_m, truck.yaw_rad};
+  grip_ = {face_offset_m, -slot_offset_m_, 0.0};
+  grip_z_m_ = deck_bottom_m_;
+  pose_ = initial_ = geometry::compose(vehicle, grip_);
+  z_ = truck.mast_height_m - deck_bottom_m_;
+  state_ = PalletState::kCarried;
+  on_truck_ = false;
+  place_pallet();
+}
+
 void PalletWorld::step(const ForkliftState& truck, double time_s) {
   if (pallet_index_ < 0) return;
   if (state_ == PalletState::kCarried) {
@@ -176,7 +188,10 @@ void PalletWorld::check_resting(const ForkliftState& truck, double time_s) {
     const double c = std::cos(heel.yaw_rad);
     const double y_at_face =
         std::abs(c) > 1e-9 ? heel.y_m - heel.x_m * std::tan(heel.yaw_rad) : heel.y_m;
-    crossing_ = FaceCrossing{time_s, y_at_face - slot_offset_m_, heel.yaw_rad};
+    // Only a crossing of the face itself (a manoeuvre may cross its line far to the side).
+    if (std::abs(y_at_face) < 0.5 * size_.width_m) {
+      crossing_ = FaceCrossing{time_s, y_at_face - slot_offset_m_, heel.yaw_rad};
+    }
   }
   last_tip_x_m_ = tip.x_m;
 

@@ -57,6 +57,9 @@ class PalletWorld {
 
   // The truck moved to `truck` during the last dt_s.
   void step(const ForkliftState& truck, double time_s);
+  // Puts the pallet on the tines of `truck` (a place that starts carrying): its face
+  // `face_offset_m` ahead of the heel, on the slot line, level, deck on the tine top.
+  void attach_to_tines(const ForkliftState& truck, double face_offset_m);
 
   [[nodiscard]] const RayCaster& caster() const { return *caster_; }
   [[nodiscard]] const Scene& scene() const { return scene_; }

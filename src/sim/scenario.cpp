@@ -340,9 +340,18 @@ Scenario parse_scenario(const std::string& text, const std::string& path) {
 
   if (const toml::table* raw = sub_table(top, "mission")) {
     Table t(*raw, "mission", path);
-    s.mission.action = static_cast<MissionAction>(t.choice("action", {"pickup", "place"}, 0));
+    s.mission.action = static_cast<MissionAction>(
+        t.choice("action", {"pickup", "place", "pickup-place"}, 0));
     if (t.numbers("voi", s.mission.voi) && !(s.mission.voi[2] > 0.0)) {
       t.fail(raw->get("voi")->source(), "'mission.voi' radius must be > 0");
+    }
+    s.mission.place_on = static_cast<Support>(t.choice("place_on", {"ground", "truck"}, 0));
+    if (t.numbers("place_voi", s.mission.place_voi) && !(s.mission.place_voi[2] > 0.0)) {
+      t.fail(raw->get("place_voi")->source(), "'mission.place_voi' radius must be > 0");
+    }
+    if (s.mission.action == MissionAction::kPlace) s.mission.place_voi = s.mission.voi;
+    if (s.mission.place_on == Support::kTruck && !s.truck) {
+      t.fail(raw->get("place_on")->source(), "'mission.place_on' = \"truck\" needs a [truck]");
     }
     t.reject_unknown();
   } else if (s.pallet) {
@@ -351,6 +360,24 @@ Scenario parse_scenario(const std::string& text, const std::string& path) {
   }
 
   if (const toml::table* raw = sub_table(top, "noise")) read_noise(*raw, path, s.noise);
+
+  if (const toml::table* raw = sub_table(top, "dynamics")) {
+    Table t(*raw, "dynamics", path);
+    DynamicsSpec& d = s.dynamics;
+    t.probability("slip_ratio", d.slip_ratio);
+    t.non_negative("slip_sigma", d.slip_sigma);
+    t.degrees("side_slip_deg", d.side_slip_rad);
+    t.non_negative("steering_lag_s", d.steering_lag_s);
+    double band_deg = d.steering_dead_band_rad / kDegToRad;
+    t.non_negative("steering_dead_band_deg", band_deg);
+    d.steering_dead_band_rad = band_deg * kDegToRad;
+    t.degrees("gyro_bias_dps", d.gyro_bias_radps);
+    double noise_dps = d.gyro_noise_radps / kDegToRad;
+    t.non_negative("gyro_noise_dps", noise_dps);
+    d.gyro_noise_radps = noise_dps * kDegToRad;
+    t.positive("encoder_counts_per_m", d.encoder_counts_per_m);
+    t.reject_unknown();
+  }
 
   if (const toml::table* raw = sub_table(top, "mounts")) {
     Table t(*raw, "mounts", path);
@@ -369,8 +396,31 @@ Scenario parse_scenario(const std::string& text, const std::string& path) {
     t.range("start_y", s.randomize.start_y_m);
     t.range("start_yaw_deg", s.randomize.start_yaw_rad, kDegToRad);
     t.range("bed_height", s.randomize.bed_height_m);
+    RandomizeSpec& r = s.randomize;
+    t.range("load_height", r.load_height_m);
+    t.range("column_shift", r.column_shift_m);
+    t.range("column_width_delta", r.column_width_delta_m);
+    t.range("truck_x", r.truck_x_m);
+    t.range("truck_y", r.truck_y_m);
+    t.range("truck_yaw_deg", r.truck_yaw_rad, kDegToRad);
+    t.range("pallet_from_edge", r.pallet_from_edge_m);
+    t.range("pallet_along_edge", r.pallet_along_edge_m);
+    t.range("place_voi_x", r.place_voi_x_m);
+    t.range("place_voi_y", r.place_voi_y_m);
+    t.range("slip_ratio", r.slip_ratio);
+    t.range("side_slip_deg", r.side_slip_rad, kDegToRad);
+    t.range("gyro_bias_dps", r.gyro_bias_radps, kDegToRad);
+    t.range("support_offset", r.support_offset_m);
+    for (const char* key : {"truck_x", "truck_y", "truck_yaw_deg", "pallet_from_edge",
+                            "pallet_along_edge"}) {
+      if (const toml::node* n = raw->get(key); n != nullptr && !s.truck) {
+        t.fail(n->source(), fmt::format("'randomize.{}' needs a [truck]", key));
+      }
+    }
     if (!s.pallet) {
-      for (const char* key : {"pallet_x", "pallet_y", "pallet_yaw_deg"}) {
+      for (const char* key : {"pallet_x", "pallet_y", "pallet_yaw_deg", "load_height",
+                              "column_shift", "column_width_delta", "pallet_from_edge",
+                              "pallet_along_edge", "support_offset"}) {
         if (const toml::node* n = raw->get(key)) {
           t.fail(n->source(), fmt::format("'randomize.{}' needs a [pallet]", key));
         }
@@ -426,6 +476,64 @@ Scenario randomized(const Scenario& base, std::uint64_t seed) {
   }
   if (s.truck) s.truck->bed_height_m = bed;
   s.noise.seed = seed;
+
+  // The extensions, drawn after the contract's ranges (so those keep their values for a seed) and
+  // from a stream of their own.
+  std::mt19937_64 more(seed ^ 0x9e3779b97f4a7c15ULL);
+  const auto extra = [&more](const std::optional<std::array<double, 2>>& r, double& value) {
+    if (!r) return;
+    value = std::uniform_real_distribution<double>((*r)[0], (*r)[1])(more);
+  };
+  const RandomizeSpec& r = s.randomize;
+  // Drawn in the scenario's frame; a VOI on the bed then moves with the bed.
+  extra(r.place_voi_x_m, s.mission.place_voi[0]);
+  extra(r.place_voi_y_m, s.mission.place_voi[1]);
+  if (s.truck) {
+    const double old_x = s.truck->x_m, old_y = s.truck->y_m, old_yaw = s.truck->yaw_rad;
+    extra(r.truck_x_m, s.truck->x_m);
+    extra(r.truck_y_m, s.truck->y_m);
+    extra(r.truck_yaw_rad, s.truck->yaw_rad);
+    if (s.mission.place_on == Support::kTruck) {
+      // A place on the bed: its VOI rides with the bed.
+      const double c0 = std::cos(old_yaw), s0 = std::sin(old_yaw);
+      const double dx = s.mission.place_voi[0] - old_x, dy = s.mission.place_voi[1] - old_y;
+      const double along = c0 * dx + s0 * dy, across = -s0 * dx + c0 * dy;
+      const double c1 = std::cos(s.truck->yaw_rad), s1 = std::sin(s.truck->yaw_rad);
+      s.mission.place_voi[0] = s.truck->x_m + c1 * along - s1 * across;
+      s.mission.place_voi[1] = s.truck->y_m + s1 * along + c1 * across;
+    }
+    if (s.pallet && s.pallet->on == Support::kTruck) {
+      // The pallet rides with the bed: its pose on the bed kept, or drawn.
+      const double c0 = std::cos(old_yaw), s0 = std::sin(old_yaw);
+      const double dx = s.pallet->x_m - old_x, dy = s.pallet->y_m - old_y;
+      double along = c0 * dx + s0 * dy, across = -s0 * dx + c0 * dy;
+      const double rel_yaw = s.pallet->yaw_rad - old_yaw;
+      extra(r.pallet_from_edge_m, along);
+      extra(r.pallet_along_edge_m, across);
+      const double c1 = std::cos(s.truck->yaw_rad), s1 = std::sin(s.truck->yaw_rad);
+      const double nx = s.truck->x_m + c1 * along - s1 * across;
+      const double ny = s.truck->y_m + s1 * along + c1 * across;
+      s.mission.voi[0] += nx - s.pallet->x_m;
+      s.mission.voi[1] += ny - s.pallet->y_m;
+      s.pallet->x_m = nx;
+      s.pallet->y_m = ny;
+      s.pallet->yaw_rad = s.truck->yaw_rad + rel_yaw;
+    }
+  }
+  if (s.pallet) {
+    extra(r.load_height_m, s.pallet->load_height_m);
+    for (std::size_t i = 0; i < 3; ++i) {
+      extra(r.column_shift_m, s.pallet->column_shift_m[i]);
+      extra(r.column_width_delta_m, s.pallet->column_width_delta_m[i]);
+    }
+    extra(r.support_offset_m, s.pallet->support_offset_m);
+  }
+  if (s.mission.action == MissionAction::kPlace) {
+    s.mission.voi = s.mission.place_voi;
+  }
+  extra(r.slip_ratio, s.dynamics.slip_ratio);
+  extra(r.side_slip_rad, s.dynamics.side_slip_rad);
+  extra(r.gyro_bias_radps, s.dynamics.gyro_bias_radps);
   return s;
 }
 

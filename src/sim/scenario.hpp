@@ -34,7 +34,8 @@ class ScenarioError : public std::runtime_error {
 
 enum class PalletType : std::uint8_t { kEpal, kGma, kCustom };
 enum class Support : std::uint8_t { kGround, kTruck };
-enum class MissionAction : std::uint8_t { kPickup, kPlace };
+// kPickupPlace (an extension): pick the pallet up, then set it down at place_voi.
+enum class MissionAction : std::uint8_t { kPickup, kPlace, kPickupPlace };
 
 // One block column of a custom pallet's face: its centre along the face from the face centre
 // (positive = left, seen from the forklift) and its width.
@@ -52,6 +53,7 @@ struct PalletSpec {
   double yaw_rad = 0.0;
   Support on = Support::kGround;
   double load_height_m = 0.0;  // 0 = empty
+  double support_offset_m = 0.0;  // the support under it is this much higher (uneven ground)
   // The spread within a type (EPAL and GMA): each of the three face columns (left, centre, right)
   // shifted along the face and made wider or narrower, by a few centimetres (seed 000: pallets of
   // one type "exhibited varying geometry").
@@ -95,6 +97,23 @@ struct StartPose {
 struct MissionSpec {
   MissionAction action = MissionAction::kPickup;
   std::array<double, 3> voi{0.0, 0.0, 1.0};  // x, y, radius in the site frame
+  // Where a place (or the place of a pickup-place) sets the pallet down, and on what. For
+  // action = "place" the pallet starts on the tines and `voi` is the place's.
+  Support place_on = Support::kGround;
+  std::array<double, 3> place_voi{0.0, 0.0, 1.0};
+};
+
+// What the simulated truck does that its odometry must fight (docs/sim-truck.md). The defaults
+// are an ideal truck; the campaign scenarios set realistic values.
+struct DynamicsSpec {
+  double slip_ratio = 0.0;  // longitudinal: ground distance = wheel distance * (1 - slip)
+  double slip_sigma = 0.0;  // its wandering part
+  double side_slip_rad = 0.0;
+  double steering_lag_s = 0.0;
+  double steering_dead_band_rad = 0.0;
+  double gyro_bias_radps = 0.002;
+  double gyro_noise_radps = 0.005;
+  double encoder_counts_per_m = 1000.0;
 };
 
 struct NoiseSpec {
@@ -140,6 +159,21 @@ struct RandomizeSpec {
   std::optional<std::array<double, 2>> start_y_m;
   std::optional<std::array<double, 2>> start_yaw_rad;
   std::optional<std::array<double, 2>> bed_height_m;
+  // Extensions (docs/sim-scene.md).
+  std::optional<std::array<double, 2>> load_height_m;
+  std::optional<std::array<double, 2>> column_shift_m;        // each column independently
+  std::optional<std::array<double, 2>> column_width_delta_m;  // each column independently
+  std::optional<std::array<double, 2>> truck_x_m;
+  std::optional<std::array<double, 2>> truck_y_m;
+  std::optional<std::array<double, 2>> truck_yaw_rad;
+  std::optional<std::array<double, 2>> pallet_from_edge_m;   // pallet on a bed: face in from the edge
+  std::optional<std::array<double, 2>> pallet_along_edge_m;  // ... and off the bed's centre line
+  std::optional<std::array<double, 2>> place_voi_x_m;
+  std::optional<std::array<double, 2>> place_voi_y_m;
+  std::optional<std::array<double, 2>> slip_ratio;
+  std::optional<std::array<double, 2>> side_slip_rad;
+  std::optional<std::array<double, 2>> gyro_bias_radps;
+  std::optional<std::array<double, 2>> support_offset_m;  // uneven ground/bed under the pallet
 };
 
 struct Scenario {
@@ -151,6 +185,7 @@ struct Scenario {
   MissionSpec mission;
   NoiseSpec noise;
   SensorMounts mounts;
+  DynamicsSpec dynamics;
   RandomizeSpec randomize;
 };
 

@@ -180,7 +180,7 @@ SceneObject make_pallet(const PalletSpec& spec, double support_height_m) {
   SceneObject o;
   o.kind = ObjectKind::kPallet;
   o.name = "pallet";
-  o.position = Eigen::Vector3d(spec.x_m, spec.y_m, support_height_m);
+  o.position = Eigen::Vector3d(spec.x_m, spec.y_m, support_height_m + spec.support_offset_m);
   o.yaw_rad = spec.yaw_rad;
   switch (spec.type) {
     case PalletType::kEpal:

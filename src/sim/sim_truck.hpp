@@ -15,10 +15,11 @@ struct SimTruckConfig {
   ForkliftModelParams model{};
   DbwGatewayParams gateway{};
   std::uint64_t seed = 1;  // the yaw-rate gyro's noise
-  // Start pose in the site frame (a scenario's [start]).
+  // Start pose in the site frame (a scenario's [start]) and mast.
   double start_x_m = 0.0;
   double start_y_m = 0.0;
   double start_yaw_rad = 0.0;
+  double start_mast_height_m = 0.0;  // 0: the lowest
 };
 
 class SimTruck {
@@ -30,6 +31,7 @@ class SimTruck {
   SimTruck(hal::CanBus& bus, const SimTruckConfig& config)
       : model_(config.model, config.seed), gateway_(bus, config.gateway, model_) {
     model_.set_pose(config.start_x_m, config.start_y_m, config.start_yaw_rad);
+    if (config.start_mast_height_m > 0.0) model_.set_mast(config.start_mast_height_m, 0.0);
   }
   SimTruck(const SimTruck&) = delete;
   SimTruck& operator=(const SimTruck&) = delete;

@@ -55,5 +55,6 @@ void add_sim_mast_sensor_commands(CLI::App& app, CommandRegistry& registry);
 void add_lidar_commands(CLI::App& app, CommandRegistry& registry);
 void add_detect_commands(CLI::App& app, CommandRegistry& registry);
 void add_eval_perception_commands(CLI::App& app, CommandRegistry& registry);
+void add_campaign_commands(CLI::App& app, CommandRegistry& registry);
 
 }  // namespace forkliftctl

@@ -26,6 +26,7 @@ int main(int argc, char** argv) {
   forkliftctl::add_lidar_commands(cli, registry);
   forkliftctl::add_detect_commands(cli, registry);
   forkliftctl::add_eval_perception_commands(cli, registry);
+  forkliftctl::add_campaign_commands(cli, registry);
 
   try {
     cli.parse(argc, argv);

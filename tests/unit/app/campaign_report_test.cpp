@@ -313,8 +313,8 @@ TEST(CampaignReport, Histogram) {
 TEST(CampaignReport, PagesCarryRerunCommands) {
   const json s = campaign_summary(campaign(), meta());
   const std::string cmd =
-      "forkliftctl sim campaign --scenario ground_pickup.toml --trial 9 --seed 123 --trace "
-      "trace.jsonl";
+      "forkliftctl sim campaign --scenario ground_pickup.toml --trial 9 --seed 7 --controller mpc "
+      "--trace trace.jsonl";
   EXPECT_EQ(rerun_command(s["failures"][0]), cmd);
   const std::vector<std::string> figures{"trajectories_heading.svg", "hist_lateral.svg"};
   const std::string html = html_page(s, figures);

@@ -1,0 +1,350 @@
+#include "app/campaign.hpp"
+
+#include <nlohmann/json.hpp>
+
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <memory>
+#include <mutex>
+#include <thread>
+
+#include "app/control_loop.hpp"
+#include "app/loop_params.hpp"
+#include "app/planner_worker.hpp"
+#include "app/sim_lidar_feed.hpp"
+#include "core/event_log.hpp"
+#include "default_campaign.hpp"
+#include "hal/fake/fake_can_bus.hpp"
+#include "hal/fake/virtual_clock.hpp"
+#include "sim/lidar_model.hpp"
+#include "sim/pallet_world.hpp"
+#include "sim/sim_truck.hpp"
+#include "vehicle/vehicle_link.hpp"
+
+namespace forklift::app {
+
+namespace {
+
+constexpr double kStepS = 0.005;    // the truck and the world: 200 Hz
+constexpr double kEngageS = 1.0;    // the supervisor's start-up and the enable edge
+constexpr double kSettleS = 0.5;    // after the mission ends, the truck stops
+constexpr double kRadToDeg = 180.0 / M_PI;
+
+const char* pallet_type_name(const sim::Scenario& s) {
+  if (!s.pallet) return "none";
+  switch (s.pallet->type) {
+    case sim::PalletType::kEpal:
+      return "epal";
+    case sim::PalletType::kGma:
+      return "gma";
+    case sim::PalletType::kCustom:
+      return "custom";
+  }
+  return "custom";
+}
+
+sim::SimTruckConfig truck_config(const sim::Scenario& s, std::uint64_t seed, bool carrying) {
+  sim::SimTruckConfig c;
+  c.seed = sim::mix_seed(seed, 0x7275636b, 1);
+  const sim::DynamicsSpec& d = s.dynamics;
+  c.model.slip_ratio = d.slip_ratio;
+  c.model.slip_sigma = d.slip_sigma;
+  c.model.side_slip_rad = d.side_slip_rad;
+  c.model.steering_time_constant_s = d.steering_lag_s;
+  c.model.steering_dead_band_rad = d.steering_dead_band_rad;
+  c.model.yaw_rate_bias_radps = d.gyro_bias_radps;
+  c.model.yaw_rate_noise_sigma_radps = d.gyro_noise_radps;
+  c.model.encoder_counts_per_m = d.encoder_counts_per_m;
+  c.start_x_m = s.start.x_m;
+  c.start_y_m = s.start.y_m;
+  c.start_yaw_rad = s.start.yaw_rad;
+  if (carrying) c.start_mast_height_m = 0.30;
+  return c;
+}
+
+mission::Directive directive(sim::MissionAction action, sim::Support support,
+                             const std::array<double, 3>& voi) {
+  mission::Directive d;
+  d.action = action == sim::MissionAction::kPlace ? mission::Action::kPlace
+                                                  : mission::Action::kPickup;
+  d.support = support == sim::Support::kTruck ? mission::Support::kTruck : mission::Support::kGround;
+  d.voi = {voi[0], voi[1]};
+  d.voi_radius_m = voi[2];
+  return d;
+}
+
+// The trace's line for this instant.
+nlohmann::json trace_line(double t, const sim::ForkliftState& truth, const LoopStatus& s,
+                          const sim::PalletWorld& world) {
+  const mission::MissionStatus& m = s.mission;
+  return {{"t", t},
+          {"truth", {truth.x_m, truth.y_m, truth.yaw_rad, truth.speed_mps, truth.steering_angle_rad,
+                     truth.mast_height_m}},
+          {"odometry", {s.odometry.x_m, s.odometry.y_m, s.odometry.yaw_rad}},
+          {"state", mission::to_string(m.state)},
+          {"phase", mission::to_string(m.phase)},
+          {"failure", m.failure},
+          {"pallet_truth",
+           {world.pallet_pose().x_m, world.pallet_pose().y_m, world.pallet_pose().yaw_rad,
+            world.pallet_z_m()}},
+          {"pallet_estimate",
+           {m.pallet.x_m, m.pallet.y_m, m.pallet.yaw_rad, m.pallet_lateral_sigma_m,
+            m.pallet_yaw_sigma_rad}},
+          {"bed_estimate", {m.bed_height_m, m.bed_edge_m, m.bed_yaw_rad}},
+          {"cross_track_m", m.cross_track_m},
+          {"heading_error_rad", m.heading_error_rad},
+          {"tips_to_face_m", m.tips_to_face_m},
+          {"tine_target_m", m.tine_target_m},
+          {"setpoint", {s.setpoint.speed_mps, s.setpoint.steer_rad, s.setpoint.lift_mps}},
+          {"sent",
+           {s.sent.drive.speed_mps, s.sent.steering.angle_rad, s.sent.mast.lift_velocity_mps}},
+          {"safety", safety::to_string(s.safety_state)},
+          {"detections", {s.pallet_detections, s.bed_detections}},
+          {"pallet_updates", {m.pallet_accepted, m.pallet_rejected, m.pallet_reinitialised}}};
+}
+
+}  // namespace
+
+std::uint64_t trial_seed(std::uint64_t campaign_seed, int index) {
+  return sim::mix_seed(campaign_seed, 0x747269616c, static_cast<std::uint64_t>(index));
+}
+
+TrialRecord run_trial(const sim::Scenario& scenario, int index, std::uint64_t seed,
+                      const TrialOptions& options) {
+  TrialRecord rec;
+  rec.trial = index;
+  rec.seed = seed;
+  rec.scenario = scenario.path;
+  rec.pallet_type = pallet_type_name(scenario);
+  const sim::MissionAction action = scenario.mission.action;
+  const bool place_only = action == sim::MissionAction::kPlace;
+  rec.action = place_only ? "place" : action == sim::MissionAction::kPickupPlace ? "pickup-place"
+                                                                                 : "pickup";
+  const sim::Support support =
+      place_only ? scenario.mission.place_on
+                 : (scenario.pallet ? scenario.pallet->on : sim::Support::kGround);
+  rec.support = support == sim::Support::kTruck ? "truck" : "ground";
+
+  // The world and the truck.
+  hal::VirtualClock clock;
+  hal::FakeCanBus bus(clock, hal::FakeCanBusOptions{.max_endpoints = 2, .seed = seed});
+  const std::unique_ptr<hal::CanBus> daemon_ep = bus.connect("forkliftd");
+  const std::unique_ptr<hal::CanBus> truck_ep = bus.connect("truck");
+  sim::SimTruck truck(*truck_ep, truck_config(scenario, seed, place_only));
+  sim::PalletWorld world(scenario);
+  constexpr double kCarriedFaceOffsetM = 0.05;
+  if (place_only) world.attach_to_tines(truck.state(), kCarriedFaceOffsetM);
+
+  // The daemon's loop, as the configuration builds it, on the sim truck's start pose.
+  ControlLoopParams params = loop_params(options.config);
+  if (options.controller == "mpc") params.mission.controller = mission::Controller::kMpc;
+  if (options.controller == "steering-law") {
+    params.mission.controller = mission::Controller::kSteeringLaw;
+  }
+  rec.controller = params.mission.controller == mission::Controller::kMpc ? "mpc" : "steering-law";
+  params.initial_pose = {truck.state().x_m, truck.state().y_m, truck.state().yaw_rad};
+  // The daemon believes the nominal mounts; the simulated sensors deviate from them by the
+  // scenario's extrinsic error.
+  params.mounts = {scenario.mounts.tine, scenario.mounts.left, scenario.mounts.right};
+  perception::ScanProcessorConfig processor;
+  processor.mounts = params.mounts;
+  vehicle::VehicleLink link(*daemon_ep);
+  SimLidarFeed lidars(world, scenario, truck.state(), processor);
+  InlinePlanner planner;
+  core::EventLog log;
+  ControlLoop loop(link, params, log, &lidars, {}, &planner);
+
+  const geometry::Pose2 pallet0 = world.initial_pallet_pose();
+  const geometry::Pose2 start = geometry::relative(
+      pallet0, {truck.state().x_m, truck.state().y_m, truck.state().yaw_rad});
+  rec.start_x_m = start.x_m;
+  rec.start_y_m = start.y_m;
+  rec.start_yaw_rad = start.yaw_rad;
+
+  mission::Directive first =
+      place_only ? directive(sim::MissionAction::kPlace, support, scenario.mission.voi)
+                 : directive(sim::MissionAction::kPickup, support, scenario.mission.voi);
+  if (place_only) {
+    // What the mission knows of the pallet it carries (as a pickup would have left it).
+    const mission::PalletDepth& d = params.mission.depths[0];
+    (void)d;
+  }
+  bool second_sent = action != sim::MissionAction::kPickupPlace;
+  bool sent = false;
+  std::uint32_t missions_seen = 0;
+  double ended_s = -1.0;
+  double next_sample_s = 0.0;
+  double next_trace_s = 0.0;
+  const int max_steps = static_cast<int>(options.max_trial_s / kStepS);
+  int step = 0;
+  double t = 0.0;
+  for (; step < max_steps; ++step) {
+    t = static_cast<double>(step + 1) * kStepS;
+    clock.set(t);
+    truck.step(t);
+    world.step(truck.state(), t);
+    if (step % 2 == 1) loop.step(t, static_cast<std::uint64_t>(step / 2));
+    core::LogEvent ev;
+    while (log.pop(ev)) {
+    }
+    const LoopStatus& s = loop.read_status();
+    if (!sent && t >= kEngageS && s.safety_state == safety::State::kNormal) {
+      (void)loop.push_mission({MissionCommand::Kind::kStart, first});
+      sent = true;
+    }
+    if (t >= next_sample_s) {
+      const geometry::Pose2 rel = geometry::relative(
+          pallet0, {truck.state().x_m, truck.state().y_m, truck.state().yaw_rad});
+      rec.trajectory.push_back({t, rel.x_m, rel.y_m, rel.yaw_rad});
+      next_sample_s += options.trajectory_period_s;
+    }
+    if (options.trace != nullptr && t >= next_trace_s) {
+      *options.trace << trace_line(t, truck.state(), s, world).dump() << '\n';
+      next_trace_s += 0.1;
+    }
+    if (world.first_contact() || world.first_truck_contact()) break;
+    const mission::MissionStatus& m = s.mission;
+    if (sent && m.missions > missions_seen &&
+        (m.state == mission::State::kDone || m.state == mission::State::kFailed ||
+         m.state == mission::State::kAborted)) {
+      missions_seen = m.missions;
+      if (m.state == mission::State::kDone && !second_sent) {
+        (void)loop.push_mission(
+            {MissionCommand::Kind::kStart,
+             directive(sim::MissionAction::kPlace, scenario.mission.place_on,
+                       scenario.mission.place_voi)});
+        second_sent = true;
+      } else {
+        ended_s = t;
+        break;
+      }
+    }
+  }
+  // Let the truck come to a stop after the mission's end (what the world then sees counts).
+  if (ended_s >= 0.0) {
+    for (int i = 0; i < static_cast<int>(kSettleS / kStepS); ++i, ++step) {
+      t = static_cast<double>(step + 1) * kStepS;
+      clock.set(t);
+      truck.step(t);
+      world.step(truck.state(), t);
+      if (step % 2 == 1) loop.step(t, static_cast<std::uint64_t>(step / 2));
+      core::LogEvent ev;
+      while (log.pop(ev)) {
+      }
+      if (world.first_contact() || world.first_truck_contact()) break;
+    }
+  }
+  rec.sim_s = t;
+
+  const LoopStatus& s = loop.read_status();
+  const mission::MissionStatus& m = s.mission;
+  if (world.crossing()) {
+    rec.measured = true;
+    rec.lateral_error_m = world.crossing()->lateral_m;
+    rec.heading_error_rad = world.crossing()->heading_rad;
+  }
+  // Set-down errors against what the mission aimed for, and square to the bed for a truck.
+  if (world.set_down()) {
+    rec.placed = true;
+    const geometry::Pose2 at = world.pallet_pose();
+    rec.place_position_error_m =
+        std::hypot(at.x_m - m.set_down_target.x_m, at.y_m - m.set_down_target.y_m);
+    double reference_yaw = m.set_down_target.yaw_rad;
+    if (support == sim::Support::kTruck && scenario.truck) reference_yaw = scenario.truck->yaw_rad;
+    if (action == sim::MissionAction::kPickupPlace &&
+        scenario.mission.place_on == sim::Support::kGround) {
+      reference_yaw = m.set_down_target.yaw_rad;
+    }
+    rec.place_yaw_error_rad = geometry::wrap_angle(at.yaw_rad - reference_yaw);
+    const geometry::Pose2 centre = geometry::ahead(at, 0.5 * world.pallet_depth_m());
+    const std::array<double, 3>& voi = scenario.mission.place_voi;
+    rec.place_inside_voi = std::hypot(centre.x_m - voi[0], centre.y_m - voi[1]) <= voi[2];
+  }
+
+  const bool contact = world.first_contact().has_value();
+  const bool truck_contact = world.first_truck_contact().has_value();
+  rec.pallet_contact = contact;
+  if (contact) {
+    rec.failure_reason = std::string("pallet contact: ") + world.first_contact()->what + " on " +
+                         world.first_contact()->part;
+  } else if (truck_contact) {
+    rec.failure_reason = std::string("truck contact: ") + world.first_truck_contact()->what +
+                         " on " + world.first_truck_contact()->part;
+  } else if (m.state == mission::State::kFailed || m.state == mission::State::kAborted) {
+    rec.failure_reason = m.failure;
+  } else if (ended_s < 0.0) {
+    rec.failure_reason = "trial timeout";
+  } else if (action == sim::MissionAction::kPickup && !world.lifted()) {
+    rec.failure_reason = "done without the pallet lifted";
+  } else if (action != sim::MissionAction::kPickup && !world.set_down()) {
+    rec.failure_reason = "done without the pallet set down";
+  } else if (action != sim::MissionAction::kPickup && world.straddling()) {
+    rec.failure_reason = "set down across the bed's edge";
+  } else if (action != sim::MissionAction::kPickup && !rec.place_inside_voi) {
+    rec.failure_reason = "set down outside the volume of interest";
+  }
+  rec.failure_state = rec.failure_reason.empty()
+                          ? ""
+                          : mission::to_string(m.state == mission::State::kFailed ? m.failed_in
+                                                                                   : m.state);
+  rec.success = rec.failure_reason.empty();
+  (void)kRadToDeg;
+  return rec;
+}
+
+std::vector<CampaignScenario> default_campaign(int trials) {
+  std::vector<CampaignScenario> out;
+  const std::size_t n = generated::kDefaultCampaign.size();
+  for (std::size_t i = 0; i < n; ++i) {
+    const auto& [name, text] = generated::kDefaultCampaign[i];
+    CampaignScenario c;
+    c.name = name;
+    c.scenario = sim::parse_scenario(text, std::string("builtin:") + name + ".toml");
+    // An even share, the remainder to the first ones.
+    c.trials = trials / static_cast<int>(n) + (static_cast<int>(i) < trials % static_cast<int>(n));
+    out.push_back(std::move(c));
+  }
+  return out;
+}
+
+std::vector<TrialRecord> run_campaign(const std::vector<CampaignScenario>& scenarios,
+                                      const CampaignOptions& options) {
+  struct Job {
+    const CampaignScenario* scenario;
+    int index;
+  };
+  std::vector<Job> jobs;
+  int index = 0;
+  for (const CampaignScenario& c : scenarios) {
+    for (int i = 0; i < c.trials; ++i, ++index) {
+      if (!options.only_trial || *options.only_trial == index) jobs.push_back({&c, index});
+    }
+  }
+  std::vector<TrialRecord> records(jobs.size());
+  std::atomic<std::size_t> next{0};
+  std::mutex progress_mutex;
+  int done = 0, failures = 0;
+  const auto work = [&] {
+    for (;;) {
+      const std::size_t j = next.fetch_add(1);
+      if (j >= jobs.size()) return;
+      const std::uint64_t seed = trial_seed(options.seed, jobs[j].index);
+      const sim::Scenario s = sim::randomized(jobs[j].scenario->scenario, seed);
+      records[j] = run_trial(s, jobs[j].index, seed, options.trial);
+      records[j].scenario = jobs[j].scenario->name;
+      const std::lock_guard<std::mutex> lock(progress_mutex);
+      ++done;
+      if (!records[j].success) ++failures;
+      if (options.progress) options.progress(done, static_cast<int>(jobs.size()), failures);
+    }
+  };
+  const int threads = std::max(1, std::min<int>(options.jobs, static_cast<int>(jobs.size())));
+  std::vector<std::thread> pool;
+  for (int i = 1; i < threads; ++i) pool.emplace_back(work);
+  work();
+  for (std::thread& th : pool) th.join();
+  return records;
+}
+
+}  // namespace forklift::app

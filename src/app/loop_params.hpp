@@ -1,0 +1,12 @@
+#pragma once
+// The control loop's parameters from a configuration: the daemon and the campaign runner build
+// the loop from the same configuration, so a campaign measures what the daemon would do.
+#include "app/config.hpp"
+#include "app/control_loop.hpp"
+
+namespace forklift::app {
+
+ControlLoopParams loop_params(const Config& config);
+mission::MissionConfig mission_config(const Config& config, const ControlLoopParams& params);
+
+}  // namespace forklift::app
