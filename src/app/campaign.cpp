@@ -7,6 +7,7 @@
 #include <cmath>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <thread>
 
 #include "app/control_loop.hpp"
@@ -176,6 +177,9 @@ TrialRecord run_trial(const sim::Scenario& scenario, int index, std::uint64_t se
   double ended_s = -1.0;
   double next_sample_s = 0.0;
   double next_trace_s = 0.0;
+  // The place's aim, carried from the truck's belief into the truth at the moment of set-down
+  // (the odometry frame has drifted from the site by then; the aim is relative to the truck).
+  std::optional<geometry::Pose2> aim_truth;
   const int max_steps = static_cast<int>(options.max_trial_s / kStepS);
   int step = 0;
   double t = 0.0;
@@ -205,6 +209,10 @@ TrialRecord run_trial(const sim::Scenario& scenario, int index, std::uint64_t se
     }
     if (world.first_contact() || world.first_truck_contact()) break;
     const mission::MissionStatus& m = s.mission;
+    if (world.set_down() && !aim_truth) {
+      const geometry::Pose2 true_truck{truck.state().x_m, truck.state().y_m, truck.state().yaw_rad};
+      aim_truth = geometry::compose(true_truck, geometry::relative(s.odometry, m.set_down_target));
+    }
     if (sent && m.missions > missions_seen &&
         (m.state == mission::State::kDone || m.state == mission::State::kFailed ||
          m.state == mission::State::kAborted)) {
@@ -245,16 +253,15 @@ TrialRecord run_trial(const sim::Scenario& scenario, int index, std::uint64_t se
     rec.heading_error_rad = world.crossing()->heading_rad;
   }
   // Set-down errors against what the mission aimed for, and square to the bed for a truck.
-  if (world.set_down()) {
+  if (world.set_down() && aim_truth) {
     rec.placed = true;
     const geometry::Pose2 at = world.pallet_pose();
-    rec.place_position_error_m =
-        std::hypot(at.x_m - m.set_down_target.x_m, at.y_m - m.set_down_target.y_m);
-    double reference_yaw = m.set_down_target.yaw_rad;
+    rec.place_position_error_m = std::hypot(at.x_m - aim_truth->x_m, at.y_m - aim_truth->y_m);
+    double reference_yaw = aim_truth->yaw_rad;
     if (support == sim::Support::kTruck && scenario.truck) reference_yaw = scenario.truck->yaw_rad;
     if (action == sim::MissionAction::kPickupPlace &&
         scenario.mission.place_on == sim::Support::kGround) {
-      reference_yaw = m.set_down_target.yaw_rad;
+      reference_yaw = aim_truth->yaw_rad;
     }
     rec.place_yaw_error_rad = geometry::wrap_angle(at.yaw_rad - reference_yaw);
     const geometry::Pose2 centre = geometry::ahead(at, 0.5 * world.pallet_depth_m());

@@ -20,8 +20,8 @@ ConfigError::ConfigError(std::string file, std::uint32_t line, std::uint32_t col
       column_(column) {}
 
 geometry::Mount default_mount(std::string_view name) {
-  if (name == "left") return {0.0, 0.55, 0.5, 1.5707963267948966, 0.0, 0.0};
-  if (name == "right") return {0.0, -0.55, 0.5, 1.5707963267948966, 0.0, 0.0};
+  if (name == "left") return {0.0, 0.70, 0.5, 1.5707963267948966, 0.0, 0.0};
+  if (name == "right") return {0.0, -0.70, 0.5, 1.5707963267948966, 0.0, 0.0};
   return {1.10, 0.264, -0.025, 0.0, 0.0, 0.0};
 }
 

@@ -267,7 +267,9 @@ void ControlLoop::place_detections() {
       o.site.yaw_rad = p.pose.yaw_rad;
       ++pallet_detections_;
     }
-    if (ev.truck_tried && ev.truck.detected && bed_obs_count_ < kMaxObservations) {
+    // Both sides, or one: the other plane may miss a bed whose side is near the VOI.
+    const bool one_side = ev.truck.left.ok != ev.truck.right.ok;
+    if (ev.truck_tried && (ev.truck.detected || one_side) && bed_obs_count_ < kMaxObservations) {
       const auto at = history_.at(ev.truck_capture_s);
       if (!at) {
         ++unplaced_;
@@ -278,7 +280,10 @@ void ControlLoop::place_detections() {
       b.left = geometry::transform(at->vehicle, {ev.truck.left.point.x(), ev.truck.left.point.y()});
       b.right =
           geometry::transform(at->vehicle, {ev.truck.right.point.x(), ev.truck.right.point.y()});
-      b.height_m = ev.truck.height_m;
+      b.has_left = ev.truck.left.ok;
+      b.has_right = ev.truck.right.ok;
+      b.height_m = ev.truck.detected ? ev.truck.height_m
+                                     : (b.has_left ? ev.truck.left.height_m : ev.truck.right.height_m);
       ++bed_detections_;
     }
   }

@@ -26,6 +26,7 @@ void TruckBedFilter::initialise_from_voi(const geometry::Point2& voi, const geom
 }
 
 void TruckBedFilter::initialise(const BedMeasurement& m) {
+  if (!m.has_left || !m.has_right) return;  // one point gives no heading to start from
   // The edge runs from the right point to the left one; the bed lies to its right-hand side.
   const double yaw = std::atan2(-(m.left.x_m - m.right.x_m), m.left.y_m - m.right.y_m);
   x_ << m.height_m, std::cos(yaw) * 0.5 * (m.left.x_m + m.right.x_m) +
@@ -54,10 +55,16 @@ BedUpdate TruckBedFilter::update(const BedMeasurement& m) {
   jh(1, 1) = jh(2, 1) = -1.0;
   jh(1, 2) = -s * m.left.x_m + c * m.left.y_m;
   jh(2, 2) = -s * m.right.x_m + c * m.right.y_m;
+  // A side that did not see the bed: its row carries no information (a variance of 1e6 m^2).
+  constexpr double kNoInformation = 1e6;
   const Eigen::Matrix3d r =
-      Eigen::Vector3d(sq(config_.sigma_height_m), sq(config_.sigma_point_m), sq(config_.sigma_point_m))
+      Eigen::Vector3d(sq(config_.sigma_height_m),
+                      m.has_left ? sq(config_.sigma_point_m) : kNoInformation,
+                      m.has_right ? sq(config_.sigma_point_m) : kNoInformation)
           .asDiagonal();
-  const Eigen::Vector3d innovation = z - h;
+  Eigen::Vector3d innovation = z - h;
+  if (!m.has_left) innovation(1) = 0.0;
+  if (!m.has_right) innovation(2) = 0.0;
   const Eigen::Matrix3d sm = jh * p_ * jh.transpose() + r;
   const Eigen::LLT<Eigen::Matrix3d> llt(sm);
   last_d2_ = innovation.dot(llt.solve(innovation));

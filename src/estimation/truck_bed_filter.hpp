@@ -29,6 +29,9 @@ struct BedMeasurement {
   geometry::Point2 left;   // the edge points the two scans found, site frame
   geometry::Point2 right;
   double height_m = 0.0;   // mean of the two
+  // One side may miss the bed (a place near the bed's side): its point then tells nothing.
+  bool has_left = true;
+  bool has_right = true;
 };
 
 struct TruckBedFilterConfig {

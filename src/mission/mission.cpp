@@ -207,6 +207,38 @@ double Mission::follow_line(const MissionInputs& in, const control::ReferenceLin
   return e.lateral_m;
 }
 
+bool Mission::to_voi(const MissionInputs& in, double stop_at_m, MissionOutputs& out) {
+  const geometry::Point2 voi = status_.directive.voi;
+  const double left =
+      std::hypot(voi.x_m - in.vehicle.x_m, voi.y_m - in.vehicle.y_m) - stop_at_m;
+  const double v = std::min(config_.approach_speed_mps,
+                            stopping_speed(left, config_.stop_decel_mps2, 0.05,
+                                           config_.stop_tolerance_m));
+  if (v == 0.0) {
+    stand(out);
+    return in.standing;
+  }
+  (void)follow_line(in, voi_line_, v, out);
+  return false;
+}
+
+void Mission::start_to_voi(const MissionInputs& in) {
+  const geometry::Point2 voi = status_.directive.voi;
+  voi_line_ = {{in.vehicle.x_m, in.vehicle.y_m,
+                std::atan2(voi.y_m - in.vehicle.y_m, voi.x_m - in.vehicle.x_m)}};
+}
+
+bool Mission::voi_out_of_view(const MissionInputs& in) const {
+  const geometry::Point2 voi = status_.directive.voi;
+  const double distance = std::hypot(voi.x_m - in.vehicle.x_m, voi.y_m - in.vehicle.y_m);
+  if (distance > config_.voi_scan_range_m) return true;
+  // A bed must lie across both vertical planes: the truck has to face it.
+  const double bearing = geometry::wrap_angle(
+      std::atan2(voi.y_m - in.vehicle.y_m, voi.x_m - in.vehicle.x_m) - in.vehicle.yaw_rad);
+  return status_.directive.support == Support::kTruck && std::abs(bearing) > 0.12 &&
+         distance > config_.voi_approach_to_m + 0.5;
+}
+
 void Mission::request_plan(const MissionInputs& in, const control::ReferenceLine& line,
                            double goal_along_axle_m, MissionOutputs& out) {
   control::ApproachRequest& r = out.plan_request;
@@ -276,6 +308,7 @@ MissionOutputs Mission::step(const MissionInputs& in) {
     status_.pallet_type = "";
     status_.scan_attempts = 0;
     want_yaw_ = false;
+    approached_voi_ = false;
     path_owner_ = nullptr;
     steering_->reset(in.steer_rad);
     steer_cmd_ = in.steer_rad;
@@ -414,17 +447,15 @@ void Mission::step_scan(const MissionInputs& in, MissionOutputs& out) {
          in.now_s);
     return;
   }
-  const geometry::Point2 voi = status_.directive.voi;
-  const double voi_distance = std::hypot(voi.x_m - in.vehicle.x_m, voi.y_m - in.vehicle.y_m);
   switch (status_.phase) {
     case Phase::kWaitStill:
       if (in.standing) {
         // A VOI far away is scanned from nearer: the pallet's few returns at 8-10 m do not make
-        // a detection often enough (docs/perception.md).
-        if (voi_distance > c.voi_scan_range_m) {
+        // a detection often enough (docs/perception.md). A bed off to the side is faced first.
+        if (voi_out_of_view(in) && !approached_voi_) {
+          approached_voi_ = true;
+          start_to_voi(in);
           enter(State::kApproach, in.now_s, Phase::kToVoi);
-          place_line_ = {{in.vehicle.x_m, in.vehicle.y_m,
-                          std::atan2(voi.y_m - in.vehicle.y_m, voi.x_m - in.vehicle.x_m)}};
           return;
         }
         status_.phase = status_.directive.support == Support::kTruck ? Phase::kBedSearch
@@ -433,10 +464,14 @@ void Mission::step_scan(const MissionInputs& in, MissionOutputs& out) {
       }
       break;
     case Phase::kBedSearch:
-      // The vertical LIDARs find the bed; the tines wait low.
+      // The vertical LIDARs find the bed; the tines wait low. Not seen: nearer, facing the VOI.
       if (bed_.accepted() >= 10 && std::sqrt(bed_.covariance()(0, 0)) < 0.01) {
         status_.phase = Phase::kMastToStart;
         phase_since_s_ = in.now_s;
+      } else if (!approached_voi_ && in.now_s - phase_since_s_ > c.bed_search_s) {
+        approached_voi_ = true;
+        start_to_voi(in);
+        enter(State::kApproach, in.now_s, Phase::kToVoi);
       }
       break;
     case Phase::kMastToStart: {
@@ -528,20 +563,9 @@ void Mission::step_approach(const MissionInputs& in, MissionOutputs& out) {
   out.setpoint.mode = control::JogMode::kApproach;
   if (status_.phase != Phase::kToVoi) (void)mast_to(in, tine_target_m_, out);
   switch (status_.phase) {
-    case Phase::kToVoi: {
-      const geometry::Point2 voi = status_.directive.voi;
-      const double left = std::hypot(voi.x_m - in.vehicle.x_m, voi.y_m - in.vehicle.y_m) -
-                          c.voi_approach_to_m;
-      const double v = std::min(c.approach_speed_mps,
-                                stopping_speed(left, c.stop_decel_mps2, 0.05, c.stop_tolerance_m));
-      if (v == 0.0) {
-        stand(out);
-        if (in.standing) enter(State::kScan, in.now_s, Phase::kWaitStill);
-        return;
-      }
-      (void)follow_line(in, place_line_, v, out);
+    case Phase::kToVoi:
+      if (to_voi(in, c.voi_approach_to_m, out)) enter(State::kScan, in.now_s, Phase::kWaitStill);
       break;
-    }
     case Phase::kPlanning:
       if (in.plan != nullptr && in.plan->id == plan_id_) {
         if (in.plan->kind == control::ApproachKind::kFailed) {
@@ -824,11 +848,26 @@ void Mission::step_place(const MissionInputs& in, MissionOutputs& out) {
   const bool truck = status_.directive.support == Support::kTruck;
   const double pallet_centre = carried_face_offset_m_ + 0.5 * carried_depth_m_;
   switch (status_.phase) {
+    case Phase::kToVoi:
+      out.setpoint.mode = control::JogMode::kApproach;
+      if (to_voi(in, c.voi_approach_to_m, out)) {
+        status_.phase = Phase::kBedSearch;
+        phase_since_s_ = in.now_s;
+      }
+      break;
     case Phase::kBedSearch: {
       stand(out);
       if (in.load_kg >= 0.0 && in.load_kg < 20.0) {
         fail("no pallet on the tines", in.now_s);
         return;
+      }
+      if (in.standing && !approached_voi_ &&
+          (voi_out_of_view(in) || in.now_s - phase_since_s_ > c.bed_search_s)) {
+        approached_voi_ = true;
+        start_to_voi(in);
+        status_.phase = Phase::kToVoi;
+        phase_since_s_ = in.now_s;
+        break;
       }
       if (bed_.accepted() < 10 || std::sqrt(bed_.covariance()(1, 1)) > 0.02) break;
       // Square to the bed edge, as near the VOI's centre as the carriage may go: its heel stops

@@ -126,6 +126,7 @@ struct MissionConfig {
   double max_lift_mps = 0.25;
   double voi_scan_range_m = 6.0;   // a VOI farther than this: drive nearer before scanning
   double voi_approach_to_m = 4.0;  // ... to this distance
+  double bed_search_s = 3.0;  // the bed not seen standing this long: drive nearer, facing the VOI
   double track_voi_radius_m = 0.8;  // once the filter has the pallet: VOI around its estimate
   // The tine LIDAR closer than this to the face sees the blocks' sides and the slots' insides, not
   // the face: detection stops there and the estimate is held for the last centimetres.
@@ -147,7 +148,7 @@ struct MissionConfig {
   double retreat_m = 1.5;
   double slot_margin_m = 0.03;  // kept between a tine and a block while inserting
   double heel_clearance_m = 0.04;  // heel to face when fully in
-  double bed_edge_clearance_m = 0.04;  // heel to the bed edge, at most
+  double bed_edge_clearance_m = 0.02;  // heel to the bed edge, at most
   double min_insertion_share = 0.6;  // of the pallet depth, or the lift would tip it
 
   double lift_clearance_m = 0.07;  // above the slot top, to carry
@@ -288,6 +289,11 @@ class Mission {
   // last metres before the face (the fine law).
   double follow_line(const MissionInputs& in, const control::ReferenceLine& line, double speed,
                      MissionOutputs& out, bool fine = false);
+  // Towards the directive's VOI along the line from where this started (start_to_voi), stopping
+  // stop_at_m from its centre; true once stopped there.
+  bool to_voi(const MissionInputs& in, double stop_at_m, MissionOutputs& out);
+  void start_to_voi(const MissionInputs& in);
+  [[nodiscard]] bool voi_out_of_view(const MissionInputs& in) const;
   void request_plan(const MissionInputs& in, const control::ReferenceLine& line,
                     double goal_along_axle_m, MissionOutputs& out);
   [[nodiscard]] double state_age(double now_s) const { return now_s - status_.state_since_s; }
@@ -332,6 +338,8 @@ class Mission {
   control::ReferenceLine place_line_{};  // place: the line the heel follows to the target
   double place_target_along_m_ = 0.0;  // heel's target along place_line_
   double steer_cmd_ = 0.0;
+  control::ReferenceLine voi_line_{};
+  bool approached_voi_ = false;  // drove nearer the VOI once already
   bool want_yaw_ = false;  // the scan looks for a face of this orientation
   double want_yaw_rad_ = 0.0;
 };

@@ -142,12 +142,13 @@ using Mount = geometry::Mount;
 // Documented defaults (docs/sim-scene.md):
 // - tine: on the left tine 0.1 m behind the tip of a 1.2 m tine centred on the left EPAL slot
 //   (y = 0.264), its scan plane horizontal at the tine's mid-thickness (25 mm below the top).
-// - left / right: on the carriage sides (y = +-0.55 m), 0.5 m above the tine top, rolled +90 deg
+// - left / right: on the carriage sides (y = +-0.70 m: outboard of a 1.2 m pallet and its load, which
+//   they must see past when placing), 0.5 m above the tine top, rolled +90 deg
 //   so that they scan the vertical x-z plane; positive scan angles look up.
 struct SensorMounts {
   Mount tine{1.10, 0.264, -0.025, 0.0, 0.0, 0.0};
-  Mount left{0.0, 0.55, 0.5, 1.5707963267948966, 0.0, 0.0};
-  Mount right{0.0, -0.55, 0.5, 1.5707963267948966, 0.0, 0.0};
+  Mount left{0.0, 0.70, 0.5, 1.5707963267948966, 0.0, 0.0};
+  Mount right{0.0, -0.70, 0.5, 1.5707963267948966, 0.0, 0.0};
 };
 
 // Uniform ranges [lo, hi] drawn per trial (absent = keep the scenario's value).

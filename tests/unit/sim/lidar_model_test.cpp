@@ -105,7 +105,7 @@ TEST(LidarModel, TineSensorRidesTheMast) {
   const Eigen::Isometry3d left = sensor_in_site(CarriagePose{}, mounts.left);
   const Eigen::Vector3d up = left.linear() * Eigen::Vector3d::UnitY();
   EXPECT_NEAR(up.z(), 1.0, 1e-12);
-  EXPECT_NEAR(left.translation().y(), 0.55, 1e-12);
+  EXPECT_NEAR(left.translation().y(), 0.70, 1e-12);
 }
 
 TEST(LidarModel, TruckBedEdgeHeightSeenByTheVerticalSensor) {
