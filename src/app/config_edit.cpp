@@ -7,10 +7,12 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <charconv>
 #include <climits>
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
+#include <limits>
 #include <optional>
 #include <sstream>
 #include <string_view>
@@ -198,6 +200,13 @@ std::vector<Line> apply_changes(const std::vector<Line>& lines,
   return out;
 }
 
+// What format_fixed printed, read back without the process's locale (strtod's decimal point).
+double parse_double(const std::string& text) {
+  double v = std::numeric_limits<double>::quiet_NaN();
+  std::from_chars(text.data(), text.data() + text.size(), v);
+  return v;
+}
+
 // The new text parses as a configuration and holds exactly the printed values.
 Result<void> check_reads_back(const std::string& text, const std::string& path,
                               const std::string& lidar, const std::string& y_text,
@@ -211,9 +220,8 @@ Result<void> check_reads_back(const std::string& text, const std::string& path,
   const auto it = std::find_if(config.lidars.begin(), config.lidars.end(),
                                [&](const LidarSection& l) { return l.name == lidar; });
   constexpr double kDeg = 3.14159265358979323846 / 180.0;
-  if (it == config.lidars.end() ||
-      std::abs(it->mount.y_m - std::strtod(y_text.c_str(), nullptr)) > 1e-12 ||
-      std::abs(it->mount.yaw_rad - std::strtod(yaw_text.c_str(), nullptr) * kDeg) > 1e-12) {
+  if (it == config.lidars.end() || std::abs(it->mount.y_m - parse_double(y_text)) > 1e-12 ||
+      std::abs(it->mount.yaw_rad - parse_double(yaw_text) * kDeg) > 1e-12) {
     return Error{ErrorCode::kMalformed, 0, kEditNotReadBack};
   }
   return ok();

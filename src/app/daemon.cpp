@@ -16,6 +16,8 @@
 #include "app/device_factory.hpp"
 #include "app/lidar_set.hpp"
 #include "app/logging.hpp"
+#include "app/perception_stage.hpp"
+#include "app/planner_worker.hpp"
 #include "app/loop_params.hpp"
 #include "app/status_json.hpp"
 #include "app/watchdog_gate.hpp"
@@ -119,6 +121,40 @@ control::OperatorCommand operator_command(const nlohmann::json& r, const BenchSe
   return c;
 }
 
+// A pickup / place request: {"cmd", "from"|"on": "ground"|"truck", "voi": [x, y, r], "frame":
+// "site"|"truck"}. A VOI in the truck's frame (the operator circled a region in the camera
+// image) is carried into the site frame with the truck's pose now. Throws std::invalid_argument.
+mission::Directive mission_directive(const nlohmann::json& r, const geometry::Pose2& vehicle) {
+  mission::Directive d;
+  const std::string cmd = r["cmd"].get<std::string>();
+  d.action = cmd == "pickup" ? mission::Action::kPickup : mission::Action::kPlace;
+  const char* support_key = cmd == "pickup" ? "from" : "on";
+  const std::string support = r.value(support_key, std::string("ground"));
+  if (support != "ground" && support != "truck") {
+    throw std::invalid_argument(std::string("'") + support_key + "' must be ground or truck");
+  }
+  d.support = support == "truck" ? mission::Support::kTruck : mission::Support::kGround;
+  if (!r.contains("voi") || !r["voi"].is_array() || r["voi"].size() != 3) {
+    throw std::invalid_argument("'voi' must be [x, y, r] (metres)");
+  }
+  std::array<double, 3> v{};
+  for (std::size_t i = 0; i < 3; ++i) {
+    if (!r["voi"][i].is_number()) throw std::invalid_argument("'voi' must be [x, y, r] (metres)");
+    v[i] = r["voi"][i].get<double>();
+    if (!std::isfinite(v[i])) throw std::invalid_argument("'voi' must be finite");
+  }
+  if (!(v[2] > 0.0 && v[2] <= 5.0)) throw std::invalid_argument("'voi' radius must be in (0, 5] m");
+  const std::string frame = r.value("frame", std::string("site"));
+  if (frame != "site" && frame != "truck") {
+    throw std::invalid_argument("'frame' must be site or truck");
+  }
+  geometry::Point2 centre{v[0], v[1]};
+  if (frame == "truck") centre = geometry::transform(vehicle, centre);
+  d.voi = centre;
+  d.voi_radius_m = v[2];
+  return d;
+}
+
 void write_stats_json(const std::string& path, const core::LoopStatsSnapshot& stats) {
   std::ofstream out(path);
   if (!out) throw std::runtime_error("cannot write " + path);
@@ -162,7 +198,14 @@ int Daemon::run(std::optional<double> run_for_s, const std::string& stats_json_p
         "no [gpio] table: forkliftd has no e-stop input and no enable relay of its own; "
         "only the truck's e-stop chain stops it");
   }
-  ControlLoop control(link, loop_params(config_), loop_log, &lidars, safety_drivers.io());
+  // Perception runs on its own thread between the sensors and the loop; planning on another.
+  ControlLoopParams params = loop_params(config_);
+  if (devices.sim) params.initial_pose = devices.sim->start_pose();
+  perception::ScanProcessorConfig processor;
+  processor.mounts = params.mounts;
+  PerceptionStage perception(lidars, processor);
+  PlannerWorker planner;
+  ControlLoop control(link, params, loop_log, &perception, safety_drivers.io(), &planner);
 
   std::vector<core::EventLog*> logs{&loop_log};
   if (devices.sim) logs.push_back(&devices.sim->log());
@@ -177,6 +220,7 @@ int Daemon::run(std::optional<double> run_for_s, const std::string& stats_json_p
 
   if (devices.sim) devices.sim->start();
   lidars.start();
+  perception.start();
   if (safety_drivers.mast_sensor) safety_drivers.mast_sensor->start();
   const double period_s = 1.0 / config_.loop.rate_hz;
   const core::RtReport rt = executor.start([&control, period_s](const core::Tick& tick) {
@@ -223,6 +267,40 @@ int Daemon::run(std::optional<double> run_for_s, const std::string& stats_json_p
             return {{"ok", false}, {"error", "command queue full, try again"}};
           }
           return {{"ok", true}};
+        }
+        if (cmd == "pickup" || cmd == "place" || cmd == "abort") {
+          const LoopStatus& now = control.read_status();
+          MissionCommand m;
+          if (cmd == "abort") {
+            m.kind = MissionCommand::Kind::kAbort;
+          } else {
+            if (now.safety_state == safety::State::kLatched &&
+                now.safety_reason != safety::Reason::kStartup) {
+              return {{"ok", false},
+                      {"error", std::string("the safety supervisor is latched (") +
+                                    safety::to_string(now.safety_reason) +
+                                    "): clear the cause, then forkliftctl reset"}};
+            }
+            if (now.mission_active) {
+              return {{"ok", false}, {"error", "a mission is running: forkliftctl abort first"}};
+            }
+            m.kind = MissionCommand::Kind::kStart;
+            m.directive = mission_directive(request, now.odometry);
+            const bool truck = m.directive.support == mission::Support::kTruck;
+            if (m.directive.action == mission::Action::kPickup && !now.lidars[kTineLidar].configured) {
+              return {{"ok", false}, {"error", "a pickup needs the tine LIDAR ([lidar.tine])"}};
+            }
+            if (truck && !(now.lidars[kLeftLidar].configured && now.lidars[kRightLidar].configured)) {
+              return {{"ok", false},
+                      {"error", "a truck-bed mission needs the vertical LIDARs ([lidar.left] and "
+                                "[lidar.right])"}};
+            }
+          }
+          if (!control.push_mission(m)) {
+            return {{"ok", false}, {"error", "command queue full, try again"}};
+          }
+          return {{"ok", true},
+                  {"voi_site", {m.directive.voi.x_m, m.directive.voi.y_m, m.directive.voi_radius_m}}};
         }
         if (cmd == "sim_fault") {
           if (!devices.sim) {
@@ -273,6 +351,7 @@ int Daemon::run(std::optional<double> run_for_s, const std::string& stats_json_p
   executor.request_stop();
   executor.join();
   if (safety_drivers.mast_sensor) safety_drivers.mast_sensor->stop();
+  perception.stop();
   lidars.stop();
   if (devices.sim) devices.sim->stop();
 

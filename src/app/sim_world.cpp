@@ -15,6 +15,15 @@ sim::Scenario scenario_of(const Config& config) {
 sim::SimTruckConfig truck_config(const Config& config, const sim::Scenario& scenario) {
   sim::SimTruckConfig c;
   c.seed = config.sim_truck.seed;
+  const sim::DynamicsSpec& d = scenario.dynamics;
+  c.model.slip_ratio = d.slip_ratio;
+  c.model.slip_sigma = d.slip_sigma;
+  c.model.side_slip_rad = d.side_slip_rad;
+  c.model.steering_time_constant_s = d.steering_lag_s;
+  c.model.steering_dead_band_rad = d.steering_dead_band_rad;
+  c.model.yaw_rate_bias_radps = d.gyro_bias_radps;
+  c.model.yaw_rate_noise_sigma_radps = d.gyro_noise_radps;
+  c.model.encoder_counts_per_m = d.encoder_counts_per_m;
   c.start_x_m = scenario.start.x_m;
   c.start_y_m = scenario.start.y_m;
   c.start_yaw_rad = scenario.start.yaw_rad;
@@ -35,13 +44,10 @@ SimWorld::SimWorld(const Config& config)
       daemon_endpoint_(bus_.connect("forkliftd")),
       truck_endpoint_(bus_.connect("truck")),
       truck_(*truck_endpoint_, truck_config(config, scenario_)),
+      world_(std::make_unique<sim::PalletWorld>(scenario_)),
       executor_(sim_loop_config(config)) {
   for (const LidarSection& l : config.lidars) {
     if (l.url != "sim:" + l.name) continue;
-    if (!caster_) {
-      scene_ = std::make_unique<sim::Scene>(sim::build_scene(scenario_));
-      caster_ = std::make_unique<sim::RayCaster>(*scene_);
-    }
     SimLidar lidar;
     lidar.name = l.name;
     lidar.mount = l.name == "tine"   ? scenario_.mounts.tine
@@ -51,7 +57,7 @@ SimWorld::SimWorld(const Config& config)
     lidar.pose = std::make_unique<core::TripleBuffer<sim::CarriagePose>>(sim::CarriagePose{
         start.x_m, start.y_m, start.yaw_rad, start.mast_height_m, start.tilt_rad});
     const auto sensor_id = static_cast<std::uint32_t>(lidars_.size());
-    lidar.model = std::make_unique<sim::LidarModel>(*caster_, scenario_.noise, sensor_id);
+    lidar.model = std::make_unique<sim::LidarModel>(world_->caster(), scenario_.noise, sensor_id);
     sim::SimHokuyoParams params;
     params.serial = "H00000" + std::to_string(10 + sensor_id);
     core::TripleBuffer<sim::CarriagePose>* pose = lidar.pose.get();
@@ -136,15 +142,22 @@ void SimWorld::step(double now_s) {
     last_mode_ = status.mode;
   }
   const sim::ForkliftState& truck = truck_.state();
+  // The pallet: pushed, carried or set down by the tines (the LIDARs see it where it is).
+  world_->step(truck, now_s);
   for (SimLidar& l : lidars_) {
     l.pose->write(sim::CarriagePose{truck.x_m, truck.y_m, truck.yaw_rad, truck.mast_height_m,
                                     truck.tilt_rad});
   }
-  // The sensor module measures the same mast the truck reports on CAN; the truck carries no load.
-  if (mast_sensor_) mast_values_.write(sim::mast_values_from(truck, 0.0));
+  // The sensor module measures the same mast the truck reports on CAN, and what the tines carry.
+  if (mast_sensor_) mast_values_.write(sim::mast_values_from(truck, world_->load_kg()));
   SimTruckSnapshot& snap = snapshot_.back();
   snap.truck = truck_.state();
   snap.gateway = status;
+  snap.pallet = world_->pallet_pose();
+  snap.pallet_z_m = world_->pallet_z_m();
+  snap.has_pallet = world_->has_pallet();
+  snap.carried = world_->state() == sim::PalletState::kCarried;
+  snap.contact = world_->first_contact().has_value() || world_->first_truck_contact().has_value();
   snapshot_.publish();
 }
 
@@ -246,7 +259,17 @@ nlohmann::json SimWorld::status_json() {
             {"replies", st.replies},        {"exceptions", st.exceptions},
             {"ignored", st.ignored},        {"connections", st.connections}};
   }
+  nlohmann::json pallet = nullptr;
+  if (s.has_pallet) {
+    pallet = {{"x_m", s.pallet.x_m},
+              {"y_m", s.pallet.y_m},
+              {"yaw_deg", s.pallet.yaw_rad * kRadToDeg},
+              {"z_m", s.pallet_z_m},
+              {"carried", s.carried},
+              {"contact", s.contact}};
+  }
   return {{"hokuyos", lidars},
+          {"pallet", pallet},
           {"mast_sensor", mast},
           {"gpio",
            {{"estop_input", gpio_.read(kEstopLine).value()},

@@ -16,6 +16,7 @@
 #include "hal/fake/fake_can_bus.hpp"
 #include "hal/fake/fake_gpio_chip.hpp"
 #include "sim/lidar_model.hpp"
+#include "sim/pallet_world.hpp"
 #include "sim/ray_caster.hpp"
 #include "sim/scenario.hpp"
 #include "sim/scene.hpp"
@@ -29,6 +30,11 @@ namespace forklift::app {
 struct SimTruckSnapshot {
   sim::ForkliftState truck{};
   sim::DbwGatewayStatus gateway{};
+  bool has_pallet = false;
+  geometry::Pose2 pallet{};  // ground truth of the simulated pallet
+  double pallet_z_m = 0.0;
+  bool carried = false;
+  bool contact = false;  // the tines or the truck touched it, or the truck bed
 };
 
 class SimWorld {
@@ -43,6 +49,11 @@ class SimWorld {
   // tcp://127.0.0.1:PORT of the simulated Hokuyo `name` (tine, left, right); "" if none.
   [[nodiscard]] std::string lidar_url(const std::string& name) const;
   core::EventLog& log() { return log_; }
+  // Where the simulated truck starts (the scenario's [start], tine heel): the site frame the
+  // daemon's odometry starts in.
+  [[nodiscard]] geometry::Pose2 start_pose() const {
+    return {scenario_.start.x_m, scenario_.start.y_m, scenario_.start.yaw_rad};
+  }
 
   // The simulated safety lines ([gpio] with sim: URLs): one fake chip, a line each.
   static constexpr std::size_t kEstopLine = 0;
@@ -85,8 +96,7 @@ class SimWorld {
   sim::SimTruck truck_;
   core::EventLog log_;
   core::TripleBuffer<SimTruckSnapshot> snapshot_;
-  std::unique_ptr<sim::Scene> scene_;
-  std::unique_ptr<sim::RayCaster> caster_;
+  std::unique_ptr<sim::PalletWorld> world_;
   std::vector<SimLidar> lidars_;
   hal::FakeGpioChip gpio_{4};
   bool estop_closed_reads_low_ = false;

@@ -76,6 +76,62 @@ nlohmann::json mast_sensor_json(const StatusContext& ctx, const LoopStatus& st) 
 
 }  // namespace
 
+nlohmann::json mission_to_json(const LoopStatus& st) {
+  const mission::MissionStatus& m = st.mission;
+  const mission::Directive& d = m.directive;
+  nlohmann::json out = {
+      {"state", mission::to_string(m.state)},
+      {"phase", mission::to_string(m.phase)},
+      {"active", st.mission_active},
+      {"missions", m.missions},
+      {"for_s", m.missions > 0 ? st.stamp_s - m.state_since_s : 0.0},
+      {"controller", m.controller},
+      {"directive",
+       {{"action", d.action == mission::Action::kPickup ? "pickup" : "place"},
+        {"support", d.support == mission::Support::kTruck ? "truck" : "ground"},
+        {"voi", {d.voi.x_m, d.voi.y_m, d.voi_radius_m}}}},
+      {"carrying", m.carrying},
+      {"tips_to_face_m", m.tips_to_face_m},
+      {"cross_track_m", m.cross_track_m},
+      {"heading_error_deg", m.heading_error_rad * kRadToDeg},
+      {"tine_target_m", m.tine_target_m},
+      {"plans", m.plans},
+      {"manoeuvre_cusps", m.manoeuvre_cusps},
+      {"align_attempts", m.align_attempts},
+      {"detections", {{"pallet", st.pallet_detections}, {"bed", st.bed_detections},
+                      {"unplaced", st.unplaced_detections}}}};
+  if (m.state == mission::State::kFailed || m.state == mission::State::kAborted) {
+    out["failure"] = {{"reason", m.failure}, {"state", mission::to_string(m.failed_in)}};
+  }
+  if (m.pallet_estimate) {
+    out["pallet"] = {{"x_m", m.pallet.x_m},
+                     {"y_m", m.pallet.y_m},
+                     {"yaw_deg", m.pallet.yaw_rad * kRadToDeg},
+                     {"type", m.pallet_type},
+                     {"slot_line", {{"x_m", m.slot_line.x_m}, {"y_m", m.slot_line.y_m}}},
+                     {"lateral_sigma_m", m.pallet_lateral_sigma_m},
+                     {"yaw_sigma_deg", m.pallet_yaw_sigma_rad * kRadToDeg},
+                     {"slot_band_m", {m.batch_slot_bottom_m, m.batch_slot_top_m}},
+                     {"updates",
+                      {{"accepted", m.pallet_accepted},
+                       {"rejected", m.pallet_rejected},
+                       {"restarts", m.pallet_reinitialised}}}};
+  }
+  if (m.bed_estimate) {
+    out["truck_bed"] = {{"height_m", m.bed_height_m},
+                        {"height_sigma_m", m.bed_height_sigma_m},
+                        {"edge_m", m.bed_edge_m},
+                        {"yaw_deg", m.bed_yaw_rad * kRadToDeg},
+                        {"updates", {{"accepted", m.bed_accepted}, {"rejected", m.bed_rejected}}}};
+  }
+  if (d.action == mission::Action::kPlace && m.missions > 0) {
+    out["set_down_target"] = {{"x_m", m.set_down_target.x_m},
+                              {"y_m", m.set_down_target.y_m},
+                              {"yaw_deg", m.set_down_target.yaw_rad * kRadToDeg}};
+  }
+  return out;
+}
+
 nlohmann::json loop_stats_to_json(const core::LoopStatsSnapshot& s) {
   return {{"cycles", s.cycles},
           {"period_us", s.period_us},
@@ -140,7 +196,12 @@ nlohmann::json status_to_json(const StatusContext& ctx, const LoopStatus& st,
                      {{"x_m", st.odometry.x_m},
                       {"y_m", st.odometry.y_m},
                       {"yaw_deg", st.odometry.yaw_rad * kRadToDeg},
-                      {"distance_m", st.odometry_distance_m}}}};
+                      {"distance_m", st.odometry_distance_m},
+                      {"sigma_xy_m", std::sqrt(st.odometry_covariance(0, 0) +
+                                               st.odometry_covariance(1, 1))},
+                      {"sigma_yaw_deg", std::sqrt(st.odometry_covariance(2, 2)) * kRadToDeg},
+                      {"gyro_bias_dps", st.gyro_bias_radps * kRadToDeg}}}};
+  out["mission"] = mission_to_json(st);
   out["command"] = {{"jog_remaining_s", st.jog_remaining_s},
                     {"speed_mps", st.setpoint.motion ? st.setpoint.speed_mps : 0.0},
                     {"steer_deg", st.setpoint.steer_rad * kRadToDeg},

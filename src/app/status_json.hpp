@@ -21,7 +21,10 @@ struct StatusContext {
 
 // CONTRACTS.md --stats-json fields, plus mean/min/stddev and the histograms.
 nlohmann::json loop_stats_to_json(const core::LoopStatsSnapshot& stats);
-// `forkliftctl status --json`: daemon, loop, vehicle (with odometry), command, devices, sim.
+// The mission: its state, the filters' estimates and their uncertainty.
+nlohmann::json mission_to_json(const LoopStatus& status);
+// `forkliftctl status --json`: daemon, loop, vehicle (with odometry), mission, command, devices,
+// sim.
 nlohmann::json status_to_json(const StatusContext& context, const LoopStatus& status,
                               const core::LoopStatsSnapshot& stats);
 

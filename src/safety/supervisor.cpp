@@ -169,8 +169,15 @@ Output Supervisor::step(const Inputs& in, const Request& request) {
     double target = request.motion ? request.speed_mps : 0.0;
     double limit = limits_.max_speed_mps[static_cast<std::size_t>(request.mode)];
     if (mast_stale) limit = std::min(limit, limits_.crawl_speed_mps);
+    // A raised load: no driving, but for the creep that puts it onto a truck bed or takes it off
+    // (insertion mode). An unknown load (mast sensor lost) raised: no driving at all.
     const bool raised = fb.mast.height_m > limits_.travel_height_m;
-    if (raised && (mast_stale || in.load_mass_kg >= limits_.load_present_kg)) limit = 0.0;
+    if (raised && mast_stale) {
+      limit = 0.0;
+    } else if (raised && in.load_mass_kg >= limits_.load_present_kg) {
+      limit = request.mode == SpeedMode::kInsertion ? std::min(limit, limits_.raised_load_speed_mps)
+                                                    : 0.0;
+    }
     const double clamped = clamp_abs(target, limit);
     out.speed_limited = clamped != target;
     target = clamped;

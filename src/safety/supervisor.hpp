@@ -56,7 +56,8 @@ struct Limits {
   double max_tilt_rad = 0.087;
   double max_tilt_rate_radps = 0.07;
   double mast_motion_max_speed_mps = 0.3;  // no lift or tilt while faster than this
-  double travel_height_m = 0.5;            // with a load above this: no driving
+  double travel_height_m = 0.5;            // with a load above this: no driving, but ...
+  double raised_load_speed_mps = 0.2;      // ... creeping in insertion mode (onto, off a bed)
   double load_present_kg = 50.0;
   double crawl_speed_mps = 0.2;  // mast sensor lost: drive only this fast, load low
 };

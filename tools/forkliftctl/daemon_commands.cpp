@@ -2,6 +2,7 @@
 #include <iostream>
 #include <memory>
 #include <optional>
+#include <sstream>
 
 #include "app/command_server.hpp"
 #include "forkliftctl/commands.hpp"
@@ -85,6 +86,49 @@ void add_daemon_commands(CLI::App& app, CommandRegistry& registry, const Globals
     if (mast_args->for_s) body["for_s"] = *mast_args->for_s;
     return command(globals.socket, body);
   });
+
+  // Missions (CONTRACTS.md): pickup --from ground|truck --voi X,Y,R [--frame site|truck], place
+  // --on ..., abort.
+  struct Directive {
+    std::string support = "ground";
+    std::string voi;
+    std::string frame = "site";
+  };
+  const auto add_directive = [&](const char* name, const char* support_flag, const char* help) {
+    auto args = std::make_shared<Directive>();
+    auto* cmd = app.add_subcommand(name, help);
+    cmd->add_option(support_flag, args->support, "ground or truck")
+        ->check(CLI::IsMember({"ground", "truck"}))
+        ->required();
+    cmd->add_option("--voi", args->voi, "volume of interest X,Y,R in metres")->required();
+    cmd->add_option("--frame", args->frame,
+                    "frame of the VOI: site (default) or truck (the truck's frame now)")
+        ->check(CLI::IsMember({"site", "truck"}));
+    const std::string key = std::string(support_flag).substr(2);
+    registry.on(cmd, [&globals, args, name, key] {
+      double x = 0.0, y = 0.0, r = 0.0;
+      char c1 = 0, c2 = 0;
+      std::istringstream in(args->voi);
+      if (!(in >> x >> c1 >> y >> c2 >> r) || c1 != ',' || c2 != ',' || !(r > 0.0)) {
+        std::cerr << "forkliftctl: --voi must be X,Y,R with R > 0\n";
+        return 2;
+      }
+      const json reply = forklift::app::send_request(
+          globals.socket,
+          {{"cmd", name}, {key, args->support}, {"voi", {x, y, r}}, {"frame", args->frame}});
+      if (!reply.value("ok", false)) {
+        std::cerr << "forkliftctl: forkliftd refused: " << reply.value("error", "no reason given")
+                  << '\n';
+        return 1;
+      }
+      return 0;
+    });
+  };
+  add_directive("pickup", "--from", "pick up the pallet in a volume of interest");
+  add_directive("place", "--on", "set the carried pallet down in a volume of interest");
+  auto* abort = app.add_subcommand(
+      "abort", "end the mission: controlled stop, tines kept still");
+  registry.on(abort, [&globals] { return command(globals.socket, {{"cmd", "abort"}}); });
 
   auto* stop = app.add_subcommand("stop", "stop every motion now (the truck brakes and holds)");
   registry.on(stop, [&globals] { return command(globals.socket, {{"cmd", "stop"}}); });

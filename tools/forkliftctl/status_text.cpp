@@ -49,6 +49,32 @@ std::string status_text(const nlohmann::json& s) {
   const auto& o = v.value("odometry", nlohmann::json::object());
   out += fmt::format("odometry  x {:+.3f} m  y {:+.3f} m  yaw {:+.1f} deg  travelled {:.3f} m\n",
                      num(o, "x_m"), num(o, "y_m"), num(o, "yaw_deg"), num(o, "distance_m"));
+  const auto& m = s.value("mission", nlohmann::json::object());
+  if (!m.empty()) {
+    out += fmt::format("mission   {} {}  for {:.1f} s  controller {}  missions {:.0f}\n",
+                       str(m, "state"), str(m, "phase"), num(m, "for_s"), str(m, "controller"),
+                       num(m, "missions"));
+    if (m.contains("failure")) {
+      out += fmt::format("          failed in {}: {}\n", str(m["failure"], "state"),
+                         str(m["failure"], "reason"));
+    }
+    if (m.contains("pallet")) {
+      const auto& p = m["pallet"];
+      out += fmt::format(
+          "          pallet ({}) x {:+.3f} y {:+.3f} m yaw {:+.2f} deg  sigma {:.1f} mm / {:.2f} "
+          "deg  tips to face {:.2f} m  cross-track {:+.1f} mm\n",
+          str(p, "type"), num(p, "x_m"), num(p, "y_m"), num(p, "yaw_deg"),
+          1000.0 * num(p, "lateral_sigma_m"), num(p, "yaw_sigma_deg"), num(m, "tips_to_face_m"),
+          1000.0 * num(m, "cross_track_m"));
+    }
+    if (m.contains("truck_bed")) {
+      const auto& b = m["truck_bed"];
+      out += fmt::format("          truck bed height {:.3f} m (sigma {:.1f} mm)  edge {:.3f} m  yaw "
+                         "{:+.2f} deg\n",
+                         num(b, "height_m"), 1000.0 * num(b, "height_sigma_m"), num(b, "edge_m"),
+                         num(b, "yaw_deg"));
+    }
+  }
   out += fmt::format(
       "command   jog {:.1f} s left  speed {:+.2f} m/s  steer {:+.1f} deg  lift "
       "{:+.2f} m/s  tilt {:+.1f} deg\n",

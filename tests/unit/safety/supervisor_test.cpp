@@ -61,6 +61,9 @@ class SupervisorTest : public ::testing::Test {
     return run(3.0);
   }
 
+  // A fresh supervisor with the limits as the test changed them.
+  void rebuild() { sup_ = Supervisor(limits_, timeouts_); }
+
   static double signed_speed(const Output& out) {
     return out.commands.drive.direction == vehicle::Direction::kReverse
                ? -out.commands.drive.speed_mps
@@ -234,6 +237,34 @@ TEST_F(SupervisorTest, NoDrivingWithARaisedLoad) {
   in_.load_mass_kg = 0.0;  // empty tines may travel raised
   out = run(3.0);
   EXPECT_NEAR(out.commands.drive.speed_mps, 1.0, 1e-9);
+}
+
+TEST_F(SupervisorTest, ARaisedLoadOnlyCreepsInInsertionMode) {
+  tick();
+  feedback_.mast.height_m = limits_.travel_height_m + 0.8;  // at a truck bed
+  in_.load_mass_kg = 800.0;
+  limits_.max_speed_mps[static_cast<std::size_t>(SpeedMode::kInsertion)] = 0.3;
+  limits_.raised_load_speed_mps = 0.15;
+  rebuild();
+  tick();
+  request_.mode = SpeedMode::kInsertion;
+  Output out = drive(-1.0);
+  EXPECT_NEAR(out.commands.drive.speed_mps, 0.15, 1e-9);  // the creep, below the mode's limit
+  EXPECT_EQ(out.commands.drive.direction, vehicle::Direction::kReverse);
+  EXPECT_TRUE(out.speed_limited);
+  request_.mode = SpeedMode::kApproach;  // any other mode: no driving
+  out = run(2.0);
+  EXPECT_EQ(out.commands.drive.speed_mps, 0.0);
+  request_.mode = SpeedMode::kInsertion;
+  limits_.raised_load_speed_mps = 0.5;  // a creep above the mode's limit: the mode's
+  rebuild();
+  tick();
+  out = drive(1.0);
+  EXPECT_NEAR(out.commands.drive.speed_mps, 0.3, 1e-9);
+  in_.mast_sensor.required = true;  // the load unknown (sensor silent): nothing moves raised
+  in_.mast_sensor.last_s = -1.0;
+  out = run(1.0);
+  EXPECT_EQ(out.commands.drive.speed_mps, 0.0);
 }
 
 TEST_F(SupervisorTest, MastSensorLostInhibitsTheMastAndLimitsToCrawl) {
