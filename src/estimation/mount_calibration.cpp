@@ -4,6 +4,7 @@
 #include <Eigen/Core>
 #include <algorithm>
 #include <cmath>
+#include <optional>
 #include <vector>
 
 namespace forklift::estimation {
@@ -56,12 +57,14 @@ geometry::Pose2 planar(const Eigen::Isometry3d& t) {
 // An observation carried once into the planar model (see the header): everything that does not
 // depend on the unknowns.
 struct Prepared {
-  geometry::Pose2 vehicle;         // heel in the site frame
-  geometry::Pose2 sensor;          // nominal sensor pose in the vehicle frame, planar
-  Eigen::Vector2d x_axis, y_axis;  // the carriage's x and y axes, horizontal parts
-  geometry::Pose2 detection;       // in the level frame of `sensor`
-  Eigen::Matrix2d to_face;         // sensor frame -> the detected face's (depth, along)
-  Eigen::Vector3d inverse_sigma;   // 1 / (depth, along, yaw) sigma at this range
+  geometry::Pose2 vehicle;        // heel in the site frame
+  geometry::Pose2 sensor;         // nominal sensor pose in the vehicle frame, planar
+  geometry::Point2 x_axis;        // the carriage's x axis in the vehicle frame, horizontal part
+  geometry::Point2 y_axis;        // and its y axis
+  geometry::Pose2 detection;      // in the level frame of `sensor`
+  double face_cos = 1.0;          // the detected face's direction (into it) in that frame: the
+  double face_sin = 0.0;          // residual's depth and along-face axes
+  Eigen::Vector3d inverse_sigma;  // 1 / (depth, along, yaw) sigma at this range
 };
 
 Prepared prepare(const MountObservation& o, const geometry::Mount& nominal,
@@ -71,13 +74,13 @@ Prepared prepare(const MountObservation& o, const geometry::Mount& nominal,
   Prepared p;
   p.vehicle = o.vehicle;
   p.sensor = planar(sensor);
-  p.x_axis = carriage.linear().col(0).head<2>();
-  p.y_axis = carriage.linear().col(1).head<2>();
+  p.x_axis = {carriage.linear()(0, 0), carriage.linear()(1, 0)};
+  p.y_axis = {carriage.linear()(0, 1), carriage.linear()(1, 1)};
   // The detection into the vehicle frame by the 3D chain (the sensor may be tilted with the
   // mast), then into the level frame the planar model works in.
   p.detection = geometry::relative(p.sensor, geometry::place_in_site(sensor, o.detection).pose);
-  const double c_yaw = std::cos(p.detection.yaw_rad), s_yaw = std::sin(p.detection.yaw_rad);
-  p.to_face << c_yaw, s_yaw, -s_yaw, c_yaw;
+  p.face_cos = std::cos(p.detection.yaw_rad);
+  p.face_sin = std::sin(p.detection.yaw_rad);
   const double range_m = std::hypot(p.detection.x_m, p.detection.y_m);
   p.inverse_sigma << 1.0 / (c.sigma_depth_m + c.sigma_depth_per_m * range_m),
       1.0 / (c.sigma_along_m + c.sigma_along_per_m * range_m),
@@ -88,45 +91,51 @@ Prepared prepare(const MountObservation& o, const geometry::Mount& nominal,
 struct Residual {
   Eigen::Vector3d raw;  // depth, along (m), yaw (rad): detection - prediction, face frame
   Eigen::Vector3d z;    // whitened
-  Jacobian j;           // of z
 };
 
-// detection - inverse(S) * T for the parameters `th`, with S = vehicle * (nominal sensor pose
-// corrected by th's deltas); and its derivatives:
-//   d r_p / d T_p    = -R(S)^T                  d r_yaw / d T_yaw = -1
-//   d r_p / d dyaw   = (-d^_y, d^_x)            d r_yaw / d dyaw  = +1   (d^ = the prediction)
-//   d r_p / d dy     = R(-P_yaw) y_axis          (P = the corrected sensor pose in the vehicle)
-//   d r_p / d dx     = R(-P_yaw) x_axis
-Residual residual(const Prepared& p, const ParamVector& th) {
-  const Eigen::Vector2d shift = th(kDx) * p.x_axis + th(kDy) * p.y_axis;
-  const geometry::Pose2 mount{p.sensor.x_m + shift.x(), p.sensor.y_m + shift.y(),
+// detection - inverse(S) * T for the parameters `th`, with S = vehicle * P, P the nominal sensor
+// pose in the vehicle frame corrected by th's deltas; and, when `j` is given, its derivatives
+// (of z). In the sensor frame, with d^ the predicted detection:
+//   d r_p / d T_p   = -R(S)^T                d r_yaw / d T_yaw = -1
+//   d r_p / d dyaw  = (-d^_y, d^_x)          d r_yaw / d dyaw  = +1
+//   d r_p / d dy    = R(P_yaw)^T y_axis      d r_p / d dx      = R(P_yaw)^T x_axis
+Residual residual(const Prepared& p, const ParamVector& th, Jacobian* j = nullptr) {
+  const geometry::Pose2 mount{p.sensor.x_m + th(kDx) * p.x_axis.x_m + th(kDy) * p.y_axis.x_m,
+                              p.sensor.y_m + th(kDx) * p.x_axis.y_m + th(kDy) * p.y_axis.y_m,
                               p.sensor.yaw_rad + th(kDyaw)};
   const geometry::Pose2 sensor = geometry::compose(p.vehicle, mount);
   const geometry::Pose2 predicted = geometry::relative(sensor, {th(kTx), th(kTy), th(kTyaw)});
-
-  const Eigen::Vector2d r_p(p.detection.x_m - predicted.x_m, p.detection.y_m - predicted.y_m);
-  const double r_yaw = geometry::wrap_angle(p.detection.yaw_rad - predicted.yaw_rad);
+  const double rx = p.detection.x_m - predicted.x_m, ry = p.detection.y_m - predicted.y_m;
+  // Sensor frame -> face frame (depth, along).
+  const double fc = p.face_cos, fs = p.face_sin;
+  Residual r;
+  r.raw << fc * rx + fs * ry, -fs * rx + fc * ry,
+      geometry::wrap_angle(p.detection.yaw_rad - predicted.yaw_rad);
+  r.z = p.inverse_sigma.cwiseProduct(r.raw);
+  if (j == nullptr) return r;
 
   const double cs = std::cos(sensor.yaw_rad), ss = std::sin(sensor.yaw_rad);
   const double cm = std::cos(mount.yaw_rad), sm = std::sin(mount.yaw_rad);
-  Eigen::Matrix2d to_sensor_from_site, to_sensor_from_vehicle;
-  to_sensor_from_site << cs, ss, -ss, cs;
-  to_sensor_from_vehicle << cm, sm, -sm, cm;
-  Eigen::Matrix<double, 2, kParams> j_p = Eigen::Matrix<double, 2, kParams>::Zero();
-  j_p.block<2, 2>(0, kTx) = -to_sensor_from_site;
-  j_p.col(kDyaw) << -predicted.y_m, predicted.x_m;
-  j_p.col(kDy) = to_sensor_from_vehicle * p.y_axis;
-  j_p.col(kDx) = to_sensor_from_vehicle * p.x_axis;
-
-  Residual r;
-  r.raw.head<2>() = p.to_face * r_p;
-  r.raw(2) = r_yaw;
-  r.z = p.inverse_sigma.cwiseProduct(r.raw);
-  r.j.topRows<2>() = p.to_face * j_p;
-  r.j.row(2).setZero();
-  r.j(2, kTyaw) = -1.0;
-  r.j(2, kDyaw) = 1.0;
-  r.j = p.inverse_sigma.asDiagonal() * r.j;
+  // d r_p / d param in the sensor frame, per column.
+  const double jx[kParams] = {-cs,
+                              -ss,
+                              0.0,
+                              -predicted.y_m,
+                              cm * p.y_axis.x_m + sm * p.y_axis.y_m,
+                              cm * p.x_axis.x_m + sm * p.x_axis.y_m};
+  const double jy[kParams] = {ss,
+                              -cs,
+                              0.0,
+                              predicted.x_m,
+                              -sm * p.y_axis.x_m + cm * p.y_axis.y_m,
+                              -sm * p.x_axis.x_m + cm * p.x_axis.y_m};
+  for (int k = 0; k < kParams; ++k) {
+    (*j)(0, k) = p.inverse_sigma(0) * (fc * jx[k] + fs * jy[k]);
+    (*j)(1, k) = p.inverse_sigma(1) * (-fs * jx[k] + fc * jy[k]);
+    (*j)(2, k) = 0.0;
+  }
+  (*j)(2, kTyaw) = -p.inverse_sigma(2);
+  (*j)(2, kDyaw) = p.inverse_sigma(2);
   return r;
 }
 
@@ -140,6 +149,7 @@ struct Normal {
   ParamMatrix h = ParamMatrix::Zero();
   ParamVector g = ParamVector::Zero();
   double cost = 0.0;
+  std::size_t used = 0;  // detections with a non-zero weight
 };
 
 // The prior on the corrections (zero mean), and delta_x held when it is not estimated.
@@ -162,20 +172,31 @@ void add_prior(const ParamVector& th, const MountCalibrationConfig& c, Normal& n
   }
 }
 
-Normal normal_equations(const std::vector<Prepared>& obs, const std::vector<double>& weights,
-                        const ParamVector& th, const MountCalibrationConfig& c) {
+// The robust weights at `th` (into `weights`) and the normal equations with them.
+Normal normal_equations(const std::vector<Prepared>& obs, const ParamVector& th, bool rejecting,
+                        const MountCalibrationConfig& c, std::vector<double>& weights) {
   Normal n;
+  Jacobian j;
   for (std::size_t i = 0; i < obs.size(); ++i) {
+    const Residual r = residual(obs[i], th, &j);
+    weights[i] = robust_weight(r.z.norm(), rejecting, c);
     if (weights[i] == 0.0) continue;
-    const Residual r = residual(obs[i], th);
-    n.h.noalias() += weights[i] * r.j.transpose() * r.j;
-    n.g.noalias() += weights[i] * r.j.transpose() * r.z;
+    ++n.used;
+    // The upper triangle by hand (Eigen's small products are slow in unoptimised builds).
+    for (int a = 0; a < kParams; ++a) {
+      const double wa[3] = {weights[i] * j(0, a), weights[i] * j(1, a), weights[i] * j(2, a)};
+      n.g(a) += wa[0] * r.z(0) + wa[1] * r.z(1) + wa[2] * r.z(2);
+      for (int b = a; b < kParams; ++b)
+        n.h(a, b) += wa[0] * j(0, b) + wa[1] * j(1, b) + wa[2] * j(2, b);
+    }
     n.cost += weights[i] * r.z.squaredNorm();
   }
+  n.h.triangularView<Eigen::StrictlyLower>() = n.h.transpose();
   add_prior(th, c, n);
   return n;
 }
 
+// The cost at `th` with the weights kept.
 double cost(const std::vector<Prepared>& obs, const std::vector<double>& weights,
             const ParamVector& th, const MountCalibrationConfig& c) {
   double sum = 0.0;
@@ -186,17 +207,6 @@ double cost(const std::vector<Prepared>& obs, const std::vector<double>& weights
          th(kDy) * th(kDy) / (c.prior_y_sigma_m * c.prior_y_sigma_m);
   if (c.estimate_x) sum += th(kDx) * th(kDx) / (c.prior_x_sigma_m * c.prior_x_sigma_m);
   return sum;
-}
-
-// The weights at `th`; returns how many are non-zero.
-std::size_t reweight(const std::vector<Prepared>& obs, const ParamVector& th, bool rejecting,
-                     const MountCalibrationConfig& c, std::vector<double>& weights) {
-  std::size_t used = 0;
-  for (std::size_t i = 0; i < obs.size(); ++i) {
-    weights[i] = robust_weight(residual(obs[i], th).z.norm(), rejecting, c);
-    if (weights[i] > 0.0) ++used;
-  }
-  return used;
 }
 
 double median(std::vector<double> v) {
@@ -280,6 +290,36 @@ void summarise(const std::vector<Prepared>& obs, const std::vector<double>& weig
                    (!c.estimate_x || out.x_sigma_m < c.max_x_sigma_m);
 }
 
+// The step of the normal equations damped by lambda (Levenberg-Marquardt: the diagonal scaled by
+// 1 + lambda).
+Result<ParamVector> solve(const Normal& n, double lambda) {
+  ParamMatrix damped = n.h;
+  damped.diagonal() *= 1.0 + lambda;
+  const Eigen::LDLT<ParamMatrix> ldlt(damped);
+  if (ldlt.info() != Eigen::Success) return invalid(kMountSingular);
+  const ParamVector step = ldlt.solve(-n.g);
+  if (!step.allFinite()) return invalid(kMountSingular);
+  return step;
+}
+
+// A damped step that does not raise the cost with these weights, the damping falling after a
+// success and rising after a failure; none (nullopt) when no damping up to kMaxLambda gives one.
+Result<std::optional<ParamVector>> damped_step(const std::vector<Prepared>& obs,
+                                               const std::vector<double>& weights,
+                                               const ParamVector& th, const Normal& n,
+                                               const MountCalibrationConfig& c, double& lambda) {
+  for (; lambda < kMaxLambda; lambda *= 10.0) {
+    const Result<ParamVector> step = solve(n, lambda);
+    if (!step) return step.error();
+    if (cost(obs, weights, th + *step, c) <= n.cost) {
+      lambda = std::max(lambda * 0.1, kMinLambda);
+      return std::optional<ParamVector>(*step);
+    }
+  }
+  lambda = kInitialLambda;
+  return std::optional<ParamVector>();
+}
+
 }  // namespace
 
 Result<MountCalibration> calibrate_mount(std::span<const MountObservation> observations,
@@ -306,45 +346,34 @@ Result<MountCalibration> calibrate_mount(std::span<const MountObservation> obser
   bool rejecting = false;
   MountCalibration out;
   for (out.iterations = 1; out.iterations <= config.max_iterations; ++out.iterations) {
-    if (reweight(obs, th, rejecting, config, weights) < config.min_observations) {
-      return invalid(kMountTooManyOutliers);
+    const Normal n = normal_equations(obs, th, rejecting, config, weights);
+    if (n.used < config.min_observations) return invalid(kMountTooManyOutliers);
+    // Settled when the undamped (Gauss-Newton) step is below the tolerance: a damped step can be
+    // small only because the damping is large.
+    const Result<ParamVector> newton = solve(n, 0.0);
+    if (!newton) return newton.error();
+    bool settled = small_step(*newton, config);
+    if (!settled) {
+      const Result<std::optional<ParamVector>> step =
+          damped_step(obs, weights, th, n, config, lambda);
+      if (!step) return step.error();
+      // No step lowers the cost: this is its minimum, to the cost's rounding.
+      settled = !step->has_value();
+      if (!settled) th += **step;
     }
-    const Normal n = normal_equations(obs, weights, th, config);
-    bool stalled = true;
-    ParamVector step = ParamVector::Zero();
-    while (lambda < kMaxLambda) {
-      ParamMatrix damped = n.h;
-      damped.diagonal() *= 1.0 + lambda;
-      const Eigen::LDLT<ParamMatrix> solver(damped);
-      if (solver.info() != Eigen::Success) return invalid(kMountSingular);
-      step = solver.solve(-n.g);
-      if (!step.allFinite()) return invalid(kMountSingular);
-      if (cost(obs, weights, th + step, config) <= n.cost) {
-        stalled = false;
-        lambda = std::max(lambda * 0.1, kMinLambda);
-        break;
-      }
-      lambda *= 10.0;
-    }
-    // Stalled: no step lowers the cost, so this is the minimum to the cost's rounding.
-    if (stalled) {
-      lambda = kInitialLambda;  // the next weights (rejection on) start a fresh descent
-    } else {
-      th += step;
-    }
-    if (stalled || small_step(step, config)) {
+    if (settled) {
       if (rejecting) {
         out.converged = true;
         break;
       }
       rejecting = true;
+      lambda = kInitialLambda;  // new weights: a fresh descent
     }
   }
   out.iterations = std::min(out.iterations, config.max_iterations);
 
   // The covariance of the estimate: the inverse of the undamped normal matrix at the solution.
-  reweight(obs, th, rejecting, config, weights);
-  const Normal n = normal_equations(obs, weights, th, config);
+  const Normal n = normal_equations(obs, th, rejecting, config, weights);
   const Eigen::LDLT<ParamMatrix> solver(n.h);
   if (solver.info() != Eigen::Success) return invalid(kMountSingular);
   const ParamMatrix covariance = solver.solve(ParamMatrix::Identity());

@@ -20,33 +20,40 @@
 // which is delta_yaw to within 0.4 % at 5 deg of tilt. For a level sensor (no tilt, no roll or
 // pitch) the model is exact.
 //
-// What the data can tell (why a straight approach gives the yaw but not the lateral offset):
-// - Rotating the sensor by delta_yaw is rotating the world about the sensor by -delta_yaw: a
-//   target at range r appears shifted sideways by about r * delta_yaw, and its heading by
-//   -delta_yaw. The heading shift alone is the same as a turned target (only T_yaw - delta_yaw
-//   enters the yaw residuals), so the yaw is told apart from the target's pose only by the
-//   sideways shift changing with range. Driving straight at the target, r changes: the target
-//   seems to move along a line skewed by delta_yaw from the truck's own motion (the apparent
-//   motion direction), and delta_yaw is observable; sigma ~ sigma_along / (std(r) sqrt(N)).
-// - Shifting the sensor by b (in the vehicle frame) shifts every detection by -b in the vehicle
-//   frame, i.e. by -R(theta_i) b in the site frame. While the heading theta_i stays the same (a
-//   pure translation of the truck, straight or sideways), that shift is the same for every
-//   observation and is absorbed by the target's position: delta_y (and delta_x) cannot be told
-//   from T. Only rotation of the truck between observations (a turn on the spot, an S-curve)
-//   makes R(theta_i) b differ: a heading spread of sigma_theta gives sigma_y ~ sigma_position /
-//   (sigma_theta sqrt(N)). With turns the yaw gains too (the sideways shift now also changes with
-//   the bearing).
+// What the data can tell. A change B of the mount (a rigid motion of the sensor in the vehicle
+// frame) changes every detection i as if the target had moved by V_i B V_i^-1 (V_i the truck's
+// pose). The target's pose is unknown, so the change cannot be seen exactly when V_i B V_i^-1 is
+// the same for every observation:
+// - A mount translation b (delta_y, delta_x): V_i B V_i^-1 is a translation by R(theta_i) b, the
+//   same for all i while the heading theta_i is. Driving without turning (straight at the target)
+//   shifts every detection alike and cannot see delta_y; the truck must turn between
+//   observations (the shifts then differ by about |b| x the heading change).
+// - A mount rotation by a about a point Q of the vehicle frame (delta_yaw = a, the sensor moving
+//   by a x (sensor - Q), i.e. delta_y = a (x_sensor - x_Q)): V_i B V_i^-1 is a rotation by a
+//   about V_i(Q), the same for all i only if V_i(Q) stays at one site point, i.e. the truck only
+//   turns about Q. Driving straight moves every Q, so delta_yaw is observable: the target appears
+//   to move along a line turned by delta_yaw from the truck's own motion (the apparent motion
+//   direction); sigma ~ sigma_along / (std(distance driven) sqrt(N)).
+// - Hence: a straight approach gives delta_yaw and not delta_y. A turn on the spot (about the
+//   pivot P the steering limit sets) gives only delta_y - (x_sensor - x_P) delta_yaw (about
+//   1.55 m for the tine LIDAR): a mount turned about P is a truck whose every heading is off.
+//   Both need turning at more than one place: turns before and after a straight approach, or an
+//   S-curve (its pivot moves along). Approach + turns, about 900 detections: 0.034 deg, 1.6 mm.
 // - delta_x is weak in practice: straight ahead it is the same as a LIDAR range bias (UTM-30LX:
-//   some tens of mm, unit to unit), so it is off by default and, when on, held by a prior.
+//   some tens of mm, unit to unit), and it trades against the odometry's distance scale (0.1 %
+//   moved it by 3 mm in the tests), so it is off by default and, when on, held by a prior.
 // Every correction has a weak prior (prior_*_sigma), so a motion that cannot observe one still
 // gives a well-posed problem: that correction's sigma then stays near its prior and the result
 // says it is not observable.
 //
-// The sigmas assume independent detections. Scans taken from (nearly) the same viewpoint share
-// their error (the same points on the same face): give the calibrator detections spaced by motion
-// (e.g. one per 2 cm or 0.5 deg), or its sigmas are optimistic. Odometry drift during the
-// manoeuvre is not modelled: a heading drift of e over the run enters delta_yaw at up to about e,
-// so keep the manoeuvre short (tens of seconds, a few metres).
+// The sigmas assume independent detection errors. That holds for the range noise from scan to
+// scan, not for errors that depend on the viewpoint (which returns fall on the blocks' edges,
+// mixed pixels), which scans a few millimetres apart share: the sigmas are then optimistic by a
+// factor the synthetic tests cannot show. Repeat the manoeuvre and compare, and space the
+// detections by motion (the tests: 6 mm or 0.25 deg apart, 40 Hz at 0.25 m/s and 10 deg/s).
+// Odometry drift during the manoeuvre is not modelled: a heading drift enters delta_yaw at about
+// its own size, a distance scale error delta_y at about 0.7 mm per 0.1 % (tests), so calibrate
+// the odometry first and keep the manoeuvre short (a minute, a few metres).
 #include <cstddef>
 #include <span>
 
@@ -78,16 +85,18 @@ struct MountCalibrationConfig {
   double prior_y_sigma_m = 0.02;
   bool estimate_x = false;  // delta_x: weakly observable, see above
   double prior_x_sigma_m = 0.01;
-  // Robust weighting on each detection's whitened residual norm |z| (3 components): Huber weight
-  // min(1, huber_k / |z|); once the fit has settled, a detection with |z| > reject_k is not used
-  // (Huber bounds each outlier's pull to huber_k sigmas, but a few percent of one-sided outliers
-  // still add up to several parameter sigmas over hundreds of detections).
+  // Robust weighting on each detection's whitened residual norm |z| (3 components; a bad
+  // detection is a wrong face fit, bad in all of them): Huber weight min(1, huber_k / |z|). Huber
+  // bounds each outlier's pull to huber_k sigmas, but what is left of it still adds up over many
+  // outliers and inflates the variance factor (and so the sigmas); once the fit has settled, a
+  // detection with |z| > reject_k is not used at all.
   double huber_k = 3.0;
   double reject_k = 8.0;
   // Solver.
   int max_iterations = 100;
-  double step_tolerance_m = 1e-8;     // converged when a step moves no position more than this
-  double step_tolerance_rad = 1e-9;   // and no angle more than this
+  // Converged when the Gauss-Newton step moves no position more than this and no angle more.
+  double step_tolerance_m = 1e-8;
+  double step_tolerance_rad = 1e-9;
   std::size_t min_observations = 20;  // fewer (before or after outlier rejection): an error
   // Observable: the 1-sigma of the correction below these (the caller writes a correction to the
   // configuration only when it is).

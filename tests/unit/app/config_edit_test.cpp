@@ -6,6 +6,7 @@
 #include <unistd.h>
 
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <numbers>
@@ -75,6 +76,7 @@ TEST_F(ConfigEdit, InsertsTheKeysIntoSimToml) {
   EXPECT_NE(diff.find("+mount_y_m = 0.268123\n+mount_yaw_deg = 0.3123\n"), std::string::npos)
       << diff;
   EXPECT_NE(diff.find(",0 +"), std::string::npos) << diff;  // an insertion hunk
+  std::printf("%s", diff.c_str());
 
   const Config c = load_config(file);
   EXPECT_DOUBLE_EQ(lidar(c, "tine").mount.y_m, 0.268123);
@@ -179,6 +181,21 @@ TEST_F(ConfigEdit, AFileThatWouldNotParseIsLeftUntouched) {
   ASSERT_FALSE(r.ok());
   EXPECT_EQ(r.error().code, ErrorCode::kMalformed);
   EXPECT_STREQ(r.error().what, kEditWouldNotParse);
+  EXPECT_EQ(read(file), text);
+  expect_only(file);
+}
+
+// A file that parses, with the key written in a form the line editor does not recognise (quoted):
+// the edit would add a second mount_y_m, the check catches it, and the file stays as it was.
+TEST_F(ConfigEdit, AnEditThatWouldBreakTheFileIsRefused) {
+  const fs::path file = dir_ / "quoted.toml";
+  const std::string text =
+      "[vehicle]\ncan = \"sim:truck\"\n[lidar.tine]\nurl = \"sim:tine\"\n\"mount_y_m\" = 0.26\n";
+  write(file, text);
+  ASSERT_DOUBLE_EQ(lidar(load_config(file), "tine").mount.y_m, 0.26);
+  const Result<void> r = set_lidar_mount_keys(file, "tine", 0.27, 0.3, nullptr);
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.error().code, ErrorCode::kMalformed);
   EXPECT_EQ(read(file), text);
   expect_only(file);
 }

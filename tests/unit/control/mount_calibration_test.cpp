@@ -50,9 +50,11 @@ geometry::Pose2 perfect_detection(const Eigen::Isometry3d& sensor, const geometr
 
 // Odometry that drifts a little, as a calibrated truck's does: a distance scale error (encoder),
 // a heading scale error (gyro) and a heading random walk per square root of the distance driven
-// (turning counts 0.3 m per radian). Drift is not in the estimator's model: its effect (noise-free,
-// one component at a time, approach with turns) was 3x these values: distance +2 mm in y,
-// heading scale +0.01 deg, walk +0.035 deg; hence calibrated odometry and a short manoeuvre.
+// (turning counts 0.3 m per radian). The estimator does not model drift; what it does to the
+// approach with turns (noise-free, one part at a time): the distance scale +0.7 mm in delta_y,
+// the heading scale +0.006 deg, the walk -0.02..+0.007 deg in delta_yaw over three draws (each
+// within 0.7 sigma). Ten times these would be several sigmas: the calibration needs calibrated
+// odometry and a short manoeuvre.
 struct Drift {
   double distance_scale = 0.001;
   double heading_scale = 0.001;
@@ -298,12 +300,14 @@ TEST(MountCalibration, NoiseFreeDataGiveTheTruth) {
 }
 
 // Over many noise draws the errors are as large as the sigmas say (the sigmas are what the caller
-// gates the write on, so they must not be optimistic).
+// gates the write on, so they must not be optimistic). Without drift: drift is a bias the sigmas
+// do not cover (see Drift).
 TEST(MountCalibration, SigmasMatchTheSpreadOverNoiseDraws) {
   constexpr int kRuns = 30;
   double sum_sq_yaw = 0.0, sum_sq_y = 0.0;
   for (int run = 0; run < kRuns; ++run) {
     Scenario s = approach_with_turns();
+    s.drift = {0.0, 0.0, 0.0};
     s.seed = 100 + static_cast<std::uint32_t>(run);
     const MountCalibration c = calibrate(observe(s));
     sum_sq_yaw += std::pow((c.delta_yaw_rad - kTrueDeltaYawRad) / c.yaw_sigma_rad, 2);
@@ -311,10 +315,11 @@ TEST(MountCalibration, SigmasMatchTheSpreadOverNoiseDraws) {
   }
   const double rms_yaw = std::sqrt(sum_sq_yaw / kRuns), rms_y = std::sqrt(sum_sq_y / kRuns);
   std::printf("normalised error rms over %d runs: yaw %.2f, y %.2f\n", kRuns, rms_yaw, rms_y);
-  EXPECT_GT(rms_yaw, 0.6);
-  EXPECT_LT(rms_yaw, 1.5);
-  EXPECT_GT(rms_y, 0.6);
-  EXPECT_LT(rms_y, 1.5);
+  // 30 draws: the rms of 30 unit normals is within 0.7..1.3 with > 99 % probability.
+  EXPECT_GT(rms_yaw, 0.7);
+  EXPECT_LT(rms_yaw, 1.3);
+  EXPECT_GT(rms_y, 0.7);
+  EXPECT_LT(rms_y, 1.3);
 }
 
 TEST(MountCalibration, FivePercentOutliersDoNotMoveTheEstimate) {
@@ -337,12 +342,20 @@ TEST(MountCalibration, FivePercentOutliersDoNotMoveTheEstimate) {
   std::printf("outliers %zu, rejected %zu\n", outliers, b.observations_rejected);
   EXPECT_GT(outliers, 30u);
   EXPECT_EQ(b.observations_rejected, outliers);
-  // Huber alone (nothing cut) bounds each outlier's pull, but 5 % one-sided ones still add up.
+  // Huber alone (nothing cut) holds them too here (one-sided along the face, they mostly move the
+  // target), with sigmas grown by the outliers' chi-square; plain least squares does not.
   MountCalibrationConfig huber_only;
   huber_only.reject_k = 1e9;
   const MountCalibration h = calibrate(dirty_obs, huber_only);
   print("huber only", h);
   EXPECT_EQ(h.observations_rejected, 0u);
+  EXPECT_NEAR(h.delta_yaw_rad, a.delta_yaw_rad, a.yaw_sigma_rad);
+  EXPECT_NEAR(h.delta_y_m, a.delta_y_m, a.y_sigma_m);
+  MountCalibrationConfig plain;
+  plain.huber_k = plain.reject_k = 1e9;
+  const MountCalibration l = calibrate(dirty_obs, plain);
+  print("least squares", l);
+  EXPECT_GT(std::abs(l.delta_yaw_rad - a.delta_yaw_rad), a.yaw_sigma_rad);
 }
 
 TEST(MountCalibration, TiltedAndRaisedMastIsTakenThroughTheChain) {
@@ -358,6 +371,9 @@ TEST(MountCalibration, TiltedAndRaisedMastIsTakenThroughTheChain) {
 TEST(MountCalibration, AlongTheTineOnlyWithTurnsAndAsAnOption) {
   Scenario s = approach_with_turns();
   s.delta_x_m = 0.005;
+  // Without drift: the odometry's distance scale is what delta_x trades against (0.1 % of it
+  // moved delta_x by -3 mm here, noise-free), besides the LIDAR's range bias.
+  s.drift = {0.0, 0.0, 0.0};
   MountCalibrationConfig config;
   config.estimate_x = true;
   const MountCalibration c = calibrate(observe(s), config);
