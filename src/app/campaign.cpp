@@ -111,8 +111,77 @@ std::uint64_t trial_seed(std::uint64_t campaign_seed, int index) {
   return sim::mix_seed(campaign_seed, 0x747269616c, static_cast<std::uint64_t>(index));
 }
 
+namespace {
+
+struct RunSetup {
+  bool calibration_pass = false;
+  std::optional<geometry::Mount> tine_mount;
+};
+
+TrialRecord run_one(const sim::Scenario& scenario, int index, std::uint64_t seed,
+                    const TrialOptions& options, const RunSetup& setup,
+                    CalibrationOutcome* calibration);
+
+}  // namespace
+
 TrialRecord run_trial(const sim::Scenario& scenario, int index, std::uint64_t seed,
                       const TrialOptions& options) {
+  RunSetup setup;
+  CalibrationOutcome cal;
+  const bool can_calibrate =
+      options.calibrate && scenario.pallet && scenario.mission.action != sim::MissionAction::kPlace;
+  if (can_calibrate) {
+    cal = run_calibration(scenario, seed, options);
+    if (cal.ok) setup.tine_mount = cal.mount;
+  }
+  TrialRecord rec = run_one(scenario, index, seed, options, setup, nullptr);
+  if (can_calibrate) {
+    rec.calibrated = cal.ok;
+    rec.calibration_yaw_error_rad = cal.yaw_error_rad;
+    rec.calibration_y_error_m = cal.y_error_m;
+    rec.mount_yaw_error_rad = cal.true_yaw_error_rad;
+    rec.calibration_failure = cal.failure;
+    rec.sim_s += cal.sim_s;
+  }
+  return rec;
+}
+
+sim::Scenario calibration_bay(const sim::Scenario& trial) {
+  // The same truck (its sensors keep their mounting errors: same noise seed) on a concrete floor
+  // of the workshop: no wheel slip, an empty EPAL 4 m straight ahead. Calibrating on gravel would
+  // fit the slip into the mount (a side slip looks exactly like a yawed sensor).
+  sim::Scenario bay = trial;
+  bay.truck.reset();
+  bay.clutter.clear();
+  bay.pallet = sim::PalletSpec{};
+  bay.pallet->type = sim::PalletType::kEpal;
+  bay.pallet->x_m = 4.0;
+  bay.pallet->y_m = 0.0;
+  bay.start = {};
+  bay.mission.action = sim::MissionAction::kPickup;
+  bay.mission.voi = {4.0, 0.0, 1.0};
+  bay.dynamics.slip_ratio = 0.0;
+  bay.dynamics.slip_sigma = 0.0;
+  bay.dynamics.side_slip_rad = 0.0;
+  return bay;
+}
+
+CalibrationOutcome run_calibration(const sim::Scenario& scenario, std::uint64_t seed,
+                                   const TrialOptions& options) {
+  CalibrationOutcome out;
+  RunSetup setup;
+  setup.calibration_pass = true;
+  TrialOptions quiet = options;
+  quiet.trace = nullptr;
+  (void)run_one(calibration_bay(scenario), -1, seed, quiet, setup, &out);
+  return out;
+}
+
+namespace {
+
+TrialRecord run_one(const sim::Scenario& scenario, int index, std::uint64_t seed,
+                    const TrialOptions& options, const RunSetup& setup,
+                    CalibrationOutcome* calibration) {
   TrialRecord rec;
   rec.trial = index;
   rec.seed = seed;
@@ -148,6 +217,7 @@ TrialRecord run_trial(const sim::Scenario& scenario, int index, std::uint64_t se
   // The daemon believes the nominal mounts; the simulated sensors deviate from them by the
   // scenario's extrinsic error.
   params.mounts = {scenario.mounts.tine, scenario.mounts.left, scenario.mounts.right};
+  if (setup.tine_mount) params.mounts[0] = *setup.tine_mount;
   perception::ScanProcessorConfig processor;
   processor.mounts = params.mounts;
   vehicle::VehicleLink link(*daemon_ep);
@@ -166,12 +236,8 @@ TrialRecord run_trial(const sim::Scenario& scenario, int index, std::uint64_t se
   mission::Directive first =
       place_only ? directive(sim::MissionAction::kPlace, support, scenario.mission.voi)
                  : directive(sim::MissionAction::kPickup, support, scenario.mission.voi);
-  if (place_only) {
-    // What the mission knows of the pallet it carries (as a pickup would have left it).
-    const mission::PalletDepth& d = params.mission.depths[0];
-    (void)d;
-  }
-  bool second_sent = action != sim::MissionAction::kPickupPlace;
+  if (setup.calibration_pass) first.action = mission::Action::kCalibrate;
+  bool second_sent = action != sim::MissionAction::kPickupPlace || setup.calibration_pass;
   bool sent = false;
   std::uint32_t missions_seen = 0;
   double ended_s = -1.0;
@@ -247,6 +313,26 @@ TrialRecord run_trial(const sim::Scenario& scenario, int index, std::uint64_t se
 
   const LoopStatus& s = loop.read_status();
   const mission::MissionStatus& m = s.mission;
+  if (calibration != nullptr) {
+    // The fitted mount against the simulated one (nominal * extrinsic error).
+    const Eigen::Isometry3d truth =
+        geometry::mount_transform(scenario.mounts.tine) * lidars.model(0).extrinsic_error();
+    const double true_yaw = std::atan2(truth.linear()(1, 0), truth.linear()(0, 0));
+    calibration->sim_s = t;
+    calibration->true_yaw_error_rad = geometry::wrap_angle(true_yaw - scenario.mounts.tine.yaw_rad);
+    if (m.state == mission::State::kDone && m.has_calibration && m.calibration.observable) {
+      calibration->ok = true;
+      calibration->mount = s.tine_mount;
+      calibration->yaw_error_rad = geometry::wrap_angle(s.tine_mount.yaw_rad - true_yaw);
+      calibration->y_error_m = s.tine_mount.y_m - truth.translation().y();
+    } else {
+      calibration->failure = m.state == mission::State::kFailed ? m.failure
+                             : m.has_calibration             ? "calibration not observable"
+                             : world.first_contact()         ? "pallet contact"
+                                                             : "calibration did not finish";
+    }
+    return rec;
+  }
   if (world.crossing()) {
     rec.measured = true;
     rec.lateral_error_m = world.crossing()->lateral_m;
@@ -299,6 +385,8 @@ TrialRecord run_trial(const sim::Scenario& scenario, int index, std::uint64_t se
   (void)kRadToDeg;
   return rec;
 }
+
+}  // namespace
 
 std::vector<CampaignScenario> default_campaign(int trials) {
   std::vector<CampaignScenario> out;

@@ -26,7 +26,25 @@ struct TrialOptions {
   double max_trial_s = 300.0;   // virtual time; beyond it the trial fails ("trial timeout")
   double trajectory_period_s = 0.1;
   std::ostream* trace = nullptr;  // JSON Lines at 10 Hz: truth, estimates, commands
+  // Calibrate the tine LIDAR first (forkliftctl calibrate tine-lidar) with the trial's truck in a
+  // workshop (calibration_bay: no slip, an empty pallet 4 m ahead), then run the mission with the
+  // mount it found.
+  bool calibrate = false;
 };
+
+// A calibration run on its own: the calibrated tine mount, or nullopt with `failure` set.
+struct CalibrationOutcome {
+  bool ok = false;
+  geometry::Mount mount{};          // nominal corrected by the fit
+  double yaw_error_rad = 0.0;       // of the corrected mount against the simulated true one
+  double y_error_m = 0.0;
+  double true_yaw_error_rad = 0.0;  // the simulated mounting error (what an uncalibrated truck has)
+  std::string failure;
+  double sim_s = 0.0;
+};
+sim::Scenario calibration_bay(const sim::Scenario& trial);
+CalibrationOutcome run_calibration(const sim::Scenario& scenario, std::uint64_t seed,
+                                   const TrialOptions& options);
 
 // The seed of trial `index` of a campaign seeded `seed` (splitmix of the two).
 std::uint64_t trial_seed(std::uint64_t campaign_seed, int index);

@@ -463,6 +463,30 @@ json campaign_summary(const std::vector<TrialRecord>& records, const CampaignMet
     for (const auto& [value, g] : groups) per_json[dim][value] = g.to_json();
   }
   s["per"] = std::move(per_json);
+  // Calibration first (--calibrate): how well the truck found its own tine LIDAR's mounting.
+  std::vector<double> cal_yaw, cal_y, mount_yaw;
+  int calibrated = 0, cal_tried = 0;
+  json cal_failures = json::object();
+  for (const TrialRecord& r : records) {
+    if (!r.calibrated && r.calibration_failure.empty()) continue;
+    ++cal_tried;
+    mount_yaw.push_back(r.mount_yaw_error_rad);
+    if (r.calibrated) {
+      ++calibrated;
+      cal_yaw.push_back(r.calibration_yaw_error_rad);
+      cal_y.push_back(r.calibration_y_error_m);
+    } else {
+      cal_failures[r.calibration_failure] = cal_failures.value(r.calibration_failure, 0) + 1;
+    }
+  }
+  if (cal_tried > 0) {
+    s["calibration"] = {{"trials", cal_tried},
+                        {"calibrated", calibrated},
+                        {"failures", cal_failures},
+                        {"mount_yaw_error_deg", abs_percentiles(mount_yaw, kRadToDeg)},
+                        {"residual_yaw_error_deg", abs_percentiles(cal_yaw, kRadToDeg)},
+                        {"residual_lateral_error_m", abs_percentiles(cal_y)}};
+  }
   if (place_trials > 0) {
     s["place"] = {{"trials", place_trials},
                   {"placed", placed},

@@ -97,11 +97,11 @@ constexpr std::array<const char*, 12> kLatchedText = {
 static_assert(static_cast<std::size_t>(safety::Reason::kShutdown) + 1 == kStoppingText.size());
 
 // One static text per mission state (mission::State order).
-constexpr std::array<const char*, 12> kMissionStateText = {
-    "mission: idle",     "mission: scanning",          "mission: approaching",
-    "mission: aligning", "mission: inserting",         "mission: lifting",
-    "mission: backing out", "mission: placing",        "mission: lowering",
-    "mission: done",     "mission: failed",            "mission: aborted"};
+constexpr std::array<const char*, 13> kMissionStateText = {
+    "mission: idle",        "mission: scanning", "mission: approaching", "mission: aligning",
+    "mission: inserting",   "mission: lifting",  "mission: backing out", "mission: placing",
+    "mission: lowering",    "mission: calibrating the tine LIDAR",       "mission: done",
+    "mission: failed",      "mission: aborted"};
 static_assert(static_cast<std::size_t>(mission::State::kAborted) + 1 == kMissionStateText.size());
 
 const char* reason_text(const std::array<const char*, 12>& table, safety::Reason reason) {
@@ -259,6 +259,9 @@ void ControlLoop::place_detections() {
           geometry::place_in_site(sensor, {ev.pallet.x_m, ev.pallet.y_m, ev.pallet.yaw_rad});
       mission::PalletObservation& o = pallet_obs_[pallet_obs_count_++];
       o.capture_s = ev.pallet_capture_s;
+      o.in_sensor = {ev.pallet.x_m, ev.pallet.y_m, ev.pallet.yaw_rad};
+      o.vehicle = at->vehicle;
+      o.mast = at->mast;
       o.z_m = p.z_m;
       o.range_m = std::hypot(ev.pallet.x_m, ev.pallet.y_m);
       o.site = ev.pallet;
@@ -377,9 +380,23 @@ void ControlLoop::step(double now_s, std::uint64_t cycle, bool late) {
     mi.pallets = {pallet_obs_.data(), pallet_obs_count_};
     mi.beds = {bed_obs_.data(), bed_obs_count_};
     mi.plan = planner_ != nullptr ? planner_->poll() : nullptr;
+    if (planner_ != nullptr) mi.calibration = planner_->poll_calibration(mi.calibration_error);
     mission_out_ = mission_.step(mi);
     if (mission_out_.plan_requested && planner_ != nullptr) {
       (void)planner_->submit(mission_out_.plan_request);
+    }
+    if (mission_out_.calibration_requested && planner_ != nullptr) {
+      (void)planner_->submit_calibration(mission_out_.calibration_observations,
+                                         params_.mounts[kTineLidar]);
+    }
+    if (mi.calibration != nullptr && mi.calibration->observable) {
+      // From now on detections are placed with the calibrated mount; the configuration file is
+      // forkliftctl calibrate's to write.
+      params_.mounts[kTineLidar] =
+          estimation::corrected_mount(params_.mounts[kTineLidar], *mi.calibration);
+      log_.post(now_s, core::LogLevel::kInfo,
+                "tine LIDAR calibrated: mount yaw {} deg, lateral {} m (applied)",
+                params_.mounts[kTineLidar].yaw_rad * 180.0 / M_PI, params_.mounts[kTineLidar].y_m);
     }
     if (lidars_ != nullptr) lidars_->request(mission_out_.perception);
   }
@@ -479,6 +496,7 @@ void ControlLoop::step(double now_s, std::uint64_t cycle, bool late) {
   s.pallet_detections = pallet_detections_;
   s.bed_detections = bed_detections_;
   s.unplaced_detections = unplaced_;
+  s.tine_mount = params_.mounts[kTineLidar];
   s.setpoint = setpoint;
   s.jog_remaining_s = bench_.jog_remaining_s(now_s);
   s.operator_commands = operator_commands_;

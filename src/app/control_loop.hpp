@@ -115,6 +115,7 @@ struct LoopStatus {
   std::uint64_t pallet_detections = 0;   // single-scan detections placed in the site frame
   std::uint64_t bed_detections = 0;
   std::uint64_t unplaced_detections = 0;  // no pose in the history for their capture time
+  geometry::Mount tine_mount{};            // as the loop places detections now
   control::Setpoint setpoint{};
   double jog_remaining_s = 0.0;
   std::uint64_t operator_commands = 0;

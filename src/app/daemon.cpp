@@ -127,8 +127,13 @@ control::OperatorCommand operator_command(const nlohmann::json& r, const BenchSe
 mission::Directive mission_directive(const nlohmann::json& r, const geometry::Pose2& vehicle) {
   mission::Directive d;
   const std::string cmd = r["cmd"].get<std::string>();
-  d.action = cmd == "pickup" ? mission::Action::kPickup : mission::Action::kPlace;
-  const char* support_key = cmd == "pickup" ? "from" : "on";
+  d.action = cmd == "pickup"    ? mission::Action::kPickup
+             : cmd == "calibrate" ? mission::Action::kCalibrate
+                                  : mission::Action::kPlace;
+  if (cmd == "calibrate" && r.value("lidar", std::string("tine")) != "tine") {
+    throw std::invalid_argument("only the tine LIDAR can be calibrated ('lidar': \"tine\")");
+  }
+  const char* support_key = cmd == "place" ? "on" : "from";
   const std::string support = r.value(support_key, std::string("ground"));
   if (support != "ground" && support != "truck") {
     throw std::invalid_argument(std::string("'") + support_key + "' must be ground or truck");
@@ -216,6 +221,7 @@ int Daemon::run(std::optional<double> run_for_s, const std::string& stats_json_p
   loop_config.rt.realtime_priority = config_.loop.realtime_priority;
   loop_config.rt.cpu_affinity = config_.loop.cpu_affinity;
   loop_config.rt.lock_memory = config_.loop.lock_memory;
+  loop_config.name = "fl-loop";  // deadlines on whole multiples of the period (phase 0)
   core::LoopExecutor executor(loop_config);
 
   if (devices.sim) devices.sim->start();
@@ -268,7 +274,7 @@ int Daemon::run(std::optional<double> run_for_s, const std::string& stats_json_p
           }
           return {{"ok", true}};
         }
-        if (cmd == "pickup" || cmd == "place" || cmd == "abort") {
+        if (cmd == "pickup" || cmd == "place" || cmd == "abort" || cmd == "calibrate") {
           const LoopStatus& now = control.read_status();
           MissionCommand m;
           if (cmd == "abort") {
@@ -287,8 +293,10 @@ int Daemon::run(std::optional<double> run_for_s, const std::string& stats_json_p
             m.kind = MissionCommand::Kind::kStart;
             m.directive = mission_directive(request, now.odometry);
             const bool truck = m.directive.support == mission::Support::kTruck;
-            if (m.directive.action == mission::Action::kPickup && !now.lidars[kTineLidar].configured) {
-              return {{"ok", false}, {"error", "a pickup needs the tine LIDAR ([lidar.tine])"}};
+            if (m.directive.action != mission::Action::kPlace &&
+                !now.lidars[kTineLidar].configured) {
+              return {{"ok", false},
+                      {"error", "a pickup or a calibration needs the tine LIDAR ([lidar.tine])"}};
             }
             if (truck && !(now.lidars[kLeftLidar].configured && now.lidars[kRightLidar].configured)) {
               return {{"ok", false},

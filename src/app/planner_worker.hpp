@@ -24,11 +24,20 @@ class PlannerWorker final : public control::PlannerPort {
 
   bool submit(const control::ApproachRequest& request) override;
   const control::ApproachPlan* poll() override;
+  bool submit_calibration(std::span<const estimation::MountObservation> observations,
+                          const geometry::Mount& nominal) override;
+  const estimation::MountCalibration* poll_calibration(const char*& error) override;
   [[nodiscard]] std::uint64_t plans() const { return plans_.load(std::memory_order_relaxed); }
 
  private:
   void run();
 
+  // The calibration job (same hand-over protocol as the plans, its own state).
+  std::span<const estimation::MountObservation> observations_;
+  geometry::Mount nominal_{};
+  estimation::MountCalibration calibration_{};
+  const char* calibration_error_ = nullptr;
+  std::atomic<int> calibration_state_{0};
   std::unique_ptr<std::array<control::ApproachPlan, 2>> plans_buffer_;
   control::ApproachRequest request_{};
   std::size_t slot_ = 0;  // where the next plan goes
@@ -47,8 +56,14 @@ class InlinePlanner final : public control::PlannerPort {
   InlinePlanner() : plans_(std::make_unique<std::array<control::ApproachPlan, 2>>()) {}
   bool submit(const control::ApproachRequest& request) override;
   const control::ApproachPlan* poll() override;
+  bool submit_calibration(std::span<const estimation::MountObservation> observations,
+                          const geometry::Mount& nominal) override;
+  const estimation::MountCalibration* poll_calibration(const char*& error) override;
 
  private:
+  estimation::MountCalibration calibration_{};
+  const char* calibration_error_ = nullptr;
+  bool calibration_ready_ = false;
   std::unique_ptr<std::array<control::ApproachPlan, 2>> plans_;
   std::size_t slot_ = 0;
   bool ready_ = false;

@@ -33,6 +33,10 @@ sim::SimTruckConfig truck_config(const Config& config, const sim::Scenario& scen
 core::LoopConfig sim_loop_config(const Config& config) {
   core::LoopConfig c;
   c.rate_hz = config.sim_truck.rate_hz;
+  c.name = "fl-sim-truck";
+  // Half a period off the grid: the daemon's loop wakes on whole multiples of its period, and the
+  // simulated truck should not wake at the same moments (at the default 100 Hz / 200 Hz never).
+  c.phase_s = 0.5 / c.rate_hz;
   return c;
 }
 

@@ -87,7 +87,9 @@ nlohmann::json mission_to_json(const LoopStatus& st) {
       {"for_s", m.missions > 0 ? st.stamp_s - m.state_since_s : 0.0},
       {"controller", m.controller},
       {"directive",
-       {{"action", d.action == mission::Action::kPickup ? "pickup" : "place"},
+       {{"action", d.action == mission::Action::kPickup  ? "pickup"
+                   : d.action == mission::Action::kPlace ? "place"
+                                                         : "calibrate"},
         {"support", d.support == mission::Support::kTruck ? "truck" : "ground"},
         {"voi", {d.voi.x_m, d.voi.y_m, d.voi_radius_m}}}},
       {"carrying", m.carrying},
@@ -124,6 +126,25 @@ nlohmann::json mission_to_json(const LoopStatus& st) {
                         {"yaw_deg", m.bed_yaw_rad * kRadToDeg},
                         {"updates", {{"accepted", m.bed_accepted}, {"rejected", m.bed_rejected}}}};
   }
+  if (m.has_calibration || d.action == mission::Action::kCalibrate) {
+    const estimation::MountCalibration& c = m.calibration;
+    out["calibration"] = {{"done", m.has_calibration},
+                          {"observations", m.calibration_observations},
+                          {"delta_yaw_deg", c.delta_yaw_rad * kRadToDeg},
+                          {"delta_yaw_sigma_deg", c.yaw_sigma_rad * kRadToDeg},
+                          {"delta_y_m", c.delta_y_m},
+                          {"delta_y_sigma_m", c.y_sigma_m},
+                          {"used", c.observations_used},
+                          {"rejected", c.observations_rejected},
+                          {"variance_factor", c.variance_factor},
+                          {"yaw_observable", c.yaw_observable},
+                          {"lateral_observable", c.lateral_observable},
+                          {"observable", c.observable}};
+  }
+  out["tine_mount"] = {{"x_m", st.tine_mount.x_m},
+                       {"y_m", st.tine_mount.y_m},
+                       {"z_m", st.tine_mount.z_m},
+                       {"yaw_deg", st.tine_mount.yaw_rad * kRadToDeg}};
   if (d.action == mission::Action::kPlace && m.missions > 0) {
     out["set_down_target"] = {{"x_m", m.set_down_target.x_m},
                               {"y_m", m.set_down_target.y_m},

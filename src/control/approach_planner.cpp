@@ -15,11 +15,15 @@ bool law_reaches(const ApproachRequest& r, double& lateral_m, double& heading_ra
   const double v = r.check_speed_mps;
   geometry::Pose2 axle = r.start_axle;
   double steer = 0.0;
-  // Long enough for any start the sites allow (50 m of driving), and never past the target.
+  // Long enough for any start the sites allow (50 m of driving), and never past the target: the
+  // manoeuvre's goal, or the pre-insertion pose for a start already past that goal.
+  const double until = r.converged_by_along_m == 0.0
+                           ? r.pre_insertion_along_m
+                           : std::max(r.pre_insertion_along_m, r.converged_by_along_m);
   const int max_steps = static_cast<int>(50.0 / (v * kDt));
   for (int i = 0; i < max_steps; ++i) {
     const geometry::Point2 local = geometry::inverse_transform(r.line.origin, {axle.x_m, axle.y_m});
-    if (local.x_m >= r.pre_insertion_along_m) {
+    if (local.x_m >= until) {
       const LineTracking e = track_error(axle, r.geometry.lead_m, r.line);
       lateral_m = e.lateral_m;
       heading_rad = e.heading_rad;

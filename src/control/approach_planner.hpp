@@ -8,7 +8,10 @@
 // tracker follows before the law takes over. Allocates (OMPL): runs off the loop thread.
 #include <cstdint>
 
+#include <span>
+
 #include "control/reeds_shepp.hpp"
+#include "estimation/mount_calibration.hpp"
 #include "control/steering.hpp"
 #include "geometry/pose2.hpp"
 
@@ -21,12 +24,17 @@ struct ApproachRequest {
   // where along it the pre-insertion pose of the axle lies (negative: before the origin).
   ReferenceLine line;
   double pre_insertion_along_m = -3.0;
+  // Where along the line (of the axle) the law must have converged when going direct (nearer
+  // than the manoeuvre's goal: the law has the whole approach to settle). 0: the same as
+  // pre_insertion_along_m.
+  double converged_by_along_m = 0.0;
   // The law's check: gains, geometry, the speed it is simulated at, and what counts as arrived.
   SteeringGeometry geometry;
   SteeringLawGains gains;
   double check_speed_mps = 0.5;
-  double arrive_lateral_m = 0.02;
-  double arrive_heading_rad = 0.02;
+  // Nearly on the line: the fine law does the rest on the last metres.
+  double arrive_lateral_m = 0.03;
+  double arrive_heading_rad = 0.03;
   double turning_radius_m = 1.5;  // of the manoeuvre
   bool allow_direct = true;       // false: always plan a manoeuvre
 };
@@ -68,6 +76,12 @@ class PlannerPort {
   // A finished plan, once (nullptr otherwise). It stays valid until the second submit after it,
   // so the mission can track its path while asking for the next one.
   virtual const ApproachPlan* poll() = 0;
+  // The other job that must not run on the loop: a mount calibration's fit. The observations
+  // stay valid until its answer; false when busy.
+  virtual bool submit_calibration(std::span<const estimation::MountObservation> observations,
+                                  const geometry::Mount& nominal) = 0;
+  // The fit's answer, once: the result (nullptr while none) or, with `error` set, why it failed.
+  virtual const estimation::MountCalibration* poll_calibration(const char*& error) = 0;
 };
 
 }  // namespace forklift::control

@@ -1,5 +1,6 @@
 #include "core/loop_executor.hpp"
 
+#include <pthread.h>
 #include <time.h>
 
 #include <cerrno>
@@ -20,6 +21,12 @@ double to_s(std::int64_t ns) noexcept {
 }
 double to_us(std::int64_t ns) noexcept {
   return static_cast<double>(ns) * 1e-3;
+}
+
+std::int64_t phase_ns_for(double phase_s, std::int64_t period_ns) {
+  if (!std::isfinite(phase_s)) throw std::invalid_argument("loop phase must be a finite time");
+  // fmod first: the product stays small whatever the phase.
+  return std::llround(std::fmod(phase_s, static_cast<double>(period_ns) * 1e-9) * 1e9);
 }
 
 void sleep_until(std::int64_t deadline_ns) noexcept {
@@ -43,6 +50,17 @@ NextDeadline next_deadline(std::int64_t deadline_ns, std::int64_t now_ns,
   return {next + skipped * period_ns, static_cast<std::uint64_t>(skipped)};
 }
 
+std::int64_t first_deadline(std::int64_t now_ns, std::int64_t period_ns,
+                            std::int64_t phase_ns) noexcept {
+  const std::int64_t phase = ((phase_ns % period_ns) + period_ns) % period_ns;
+  const std::int64_t earliest = now_ns + period_ns;
+  // The grid point at or below `earliest` (floor division, also for negative times), then up.
+  std::int64_t k = (earliest - phase) / period_ns;
+  if (k * period_ns + phase > earliest) --k;
+  const std::int64_t below = k * period_ns + phase;
+  return below == earliest ? below : below + period_ns;
+}
+
 std::int64_t monotonic_ns() noexcept {
   timespec ts{};
   clock_gettime(CLOCK_MONOTONIC, &ts);
@@ -61,7 +79,9 @@ std::int64_t period_ns_for(double rate_hz) {
 }
 
 LoopExecutor::LoopExecutor(LoopConfig config)
-    : config_(std::move(config)), period_ns_(period_ns_for(config_.rate_hz)) {}
+    : config_(std::move(config)),
+      period_ns_(period_ns_for(config_.rate_hz)),
+      phase_ns_(phase_ns_for(config_.phase_s, period_ns_)) {}
 
 LoopExecutor::~LoopExecutor() {
   request_stop();
@@ -79,6 +99,10 @@ RtReport LoopExecutor::start(Step step) {
   std::future<RtReport> report = ready.get_future();
   try {
     thread_ = std::thread([this, ready = std::move(ready)]() mutable {
+      // Named for top -H, ps -L, perf and ftrace (16 bytes with the terminating NUL).
+      if (!config_.name.empty()) {
+        (void)pthread_setname_np(pthread_self(), config_.name.substr(0, 15).c_str());
+      }
       ready.set_value(apply_rt(config_.rt));
       loop();
     });
@@ -143,7 +167,7 @@ void LoopExecutor::loop() noexcept {
   };
 
   if (config_.warmup_cycles == 0) begin_measuring();
-  std::int64_t deadline = monotonic_ns() + period_ns_;
+  std::int64_t deadline = first_deadline(monotonic_ns(), period_ns_, phase_ns_);
   while (!stop_.load(std::memory_order_acquire)) {
     sleep_until(deadline);
     const std::int64_t wake = monotonic_ns();

@@ -7,6 +7,7 @@
 #include <atomic>
 #include <cstdint>
 #include <functional>
+#include <string>
 #include <thread>
 
 #include "core/loop_stats.hpp"
@@ -19,6 +20,13 @@ struct LoopConfig {
   double rate_hz = 100.0;  // must be finite and > 0
   RtRequest rt;
   std::uint32_t warmup_cycles = 10;  // excluded from statistics and allocation counting
+  // Deadlines fall on whole multiples of the period of CLOCK_MONOTONIC plus phase_s (taken modulo
+  // the period; must be finite), so the loop has the same phase in every run: a cyclictest
+  // --secaligned beside it can be put on that phase (tools/latency_check.sh, docs/latency.md), and
+  // two executors in one process can be kept off each other's wake-ups.
+  double phase_s = 0.0;
+  // The loop thread's name (pthread_setname_np; at most 15 characters are kept; "" = inherited).
+  std::string name;
 };
 
 // One cycle, as the step sees it. Times are CLOCK_MONOTONIC seconds.
@@ -39,6 +47,12 @@ struct NextDeadline {
 [[nodiscard]] NextDeadline next_deadline(std::int64_t deadline_ns, std::int64_t now_ns,
                                          std::int64_t period_ns) noexcept;
 
+// The first deadline of a loop started at `now`: the earliest time at least one period after
+// `now` that is a whole multiple of the period plus `phase_ns` (any value; taken modulo the
+// period). Pure, in nanoseconds; period_ns > 0.
+[[nodiscard]] std::int64_t first_deadline(std::int64_t now_ns, std::int64_t period_ns,
+                                          std::int64_t phase_ns) noexcept;
+
 // CLOCK_MONOTONIC in nanoseconds.
 [[nodiscard]] std::int64_t monotonic_ns() noexcept;
 
@@ -50,15 +64,15 @@ class LoopExecutor {
  public:
   using Step = std::function<void(const Tick&)>;
 
-  // Throws std::invalid_argument on a bad rate (see period_ns_for).
+  // Throws std::invalid_argument on a bad rate (see period_ns_for) or a phase that is not finite.
   explicit LoopExecutor(LoopConfig config);
   ~LoopExecutor();  // requests stop and joins
   LoopExecutor(const LoopExecutor&) = delete;
   LoopExecutor& operator=(const LoopExecutor&) = delete;
 
-  // Spawns the loop thread, applies the RT settings on it and returns the report once they are
-  // applied; the first cycle is due one period after that. Throws std::logic_error if started
-  // twice.
+  // Spawns the loop thread, names it, applies the RT settings on it and returns the report once
+  // they are applied; the first cycle is due on the first grid point (see LoopConfig::phase_s) at
+  // least one period after that. Throws std::logic_error if started twice.
   RtReport start(Step step);
   // Thread-safe, also callable from inside the step: the current cycle is the last one.
   void request_stop() noexcept;
@@ -78,6 +92,7 @@ class LoopExecutor {
 
   LoopConfig config_;
   std::int64_t period_ns_;
+  std::int64_t phase_ns_;
   Step step_;
   std::thread thread_;
   std::atomic<bool> stop_{false};

@@ -38,7 +38,9 @@
 //   pivot P the steering limit sets) gives only delta_y - (x_sensor - x_P) delta_yaw (about
 //   1.55 m for the tine LIDAR): a mount turned about P is a truck whose every heading is off.
 //   Both need turning at more than one place: turns before and after a straight approach, or an
-//   S-curve (its pivot moves along). Approach + turns, about 900 detections: 0.034 deg, 1.6 mm.
+//   S-curve (its pivot moves along). Approach + turns, about 900 detections: 0.034 deg, 1.6 mm
+//   with the odometry's heading trusted; with its drift unknown the approach must also be driven
+//   back (below).
 // - delta_x is weak in practice: straight ahead it is the same as a LIDAR range bias (UTM-30LX:
 //   some tens of mm, unit to unit), and it trades against the odometry's distance scale (0.1 %
 //   moved it by 3 mm in the tests), so it is off by default and, when on, held by a prior.
@@ -51,9 +53,55 @@
 // mixed pixels), which scans a few millimetres apart share: the sigmas are then optimistic by a
 // factor the synthetic tests cannot show. Repeat the manoeuvre and compare, and space the
 // detections by motion (the tests: 6 mm or 0.25 deg apart, 40 Hz at 0.25 m/s and 10 deg/s).
-// Odometry drift during the manoeuvre is not modelled: a heading drift enters delta_yaw at about
-// its own size, a distance scale error delta_y at about 0.7 mm per 0.1 % (tests), so calibrate
-// the odometry first and keep the manoeuvre short (a minute, a few metres).
+// Other odometry drift is not modelled: a distance scale error enters delta_y at about 0.6 mm
+// per 0.1 % (tests), so calibrate the odometry first and keep the manoeuvre short (a minute, a
+// few metres). A heading that drifts with time is (below).
+//
+// Heading drift. The odometry's heading is the gyro less a bias learnt while standing; what is
+// left of the bias, omega (~2e-4 rad/s from 500 samples, plus the report's quantisation), turns
+// the odometry's heading away from the truth at omega while the truck moves (the odometry holds
+// its heading while it stands, estimation/odometry.cpp). A constant heading error is a rigid
+// motion of the whole odometry frame, which the target's pose absorbs; one that grows with time
+// is not, and without a model a fit puts it into delta_yaw (+0.12 deg in the closed-loop runs,
+// with sigmas of 0.035 deg; +0.5 deg at 3e-4 rad/s in the tests).
+// The model (estimate_drift): the true heading at observation i is the odometry's less
+// omega tau_i, tau_i the time moved since the first observation (the clock stops between two
+// observations with the same odometry pose: standing). The odometry moves its drive axle
+// (odometry_axle_x_m) along its own, wrong heading, so the true axle path is the odometry's with
+// each step between observations turned back by omega tau (at the step's middle), and the pose is
+// rebuilt about the axle. To first order the axle's position error at i is
+//   omega J integral_0^tau_i (a_i - a(s)) ds   (J the quarter turn, a(s) the axle's path),
+// nothing while standing, the displacement times the time moved after it: 3 mm at the end of the
+// tests' approach (1.2 m, 3e-4 rad/s), as much as delta_y's sigma, so it is modelled, not dropped;
+// the model is exact for any omega. Turning the heel's path instead of the axle's would leave
+// 0.45 m x omega tau (4 mm after 30 s; 11 % of omega in the tests).
+// What separates omega from delta_yaw and the target's yaw. Per detection at range r, a heading
+// error e turns the sensor about the axle, l = 1.55 m behind it: the face's direction in the
+// detection moves by e and its centre along the face by about e (r + l) (and the position error on
+// top); delta_yaw = a moves them by a and a r; the target's pose absorbs a constant direction and
+// a constant site-frame shift.
+// - The face's direction sees only target yaw - delta_yaw, a constant, and the drift's
+//   omega tau_i: its trend over the time moved is omega alone, whatever the motion, while the
+//   target is in view (sigma ~ sigma_yaw / (std(tau) sqrt(N))). This leans on the direction having
+//   no error that changes with the viewpoint along the manoeuvre (see above: a 3 deg mast tilt's
+//   0.03 deg moved delta_yaw by 0.015 deg through it in the script without the way back).
+// - The face's centre: a pose seen at two times (an arc driven forward and back, or the approach
+//   driven in and back out) gives two detections that differ only by the drift,
+//   omega (tau_2 - tau_1) (r + l) along the face, whatever the mount and the face's direction.
+//   Without that, along a straight approach at speed v (r = r_0 - v tau) the mount gives a r(tau)
+//   and the drift omega integral (r + l) dtau, which differ only by the curvature v tau^2 / 2: an
+//   omega error d looks like a = d (r_0 + l) / v (20 s x d). Driven back out, a r(tau) comes back
+//   while the drift grows on, and the two separate.
+// - Standing tells nothing about omega (neither the odometry's heading nor the truth moves) and is
+//   harmless (the clock stops). A stand longer than the odometry's standstill_s re-learns the bias,
+//   which changes omega from there on (one rate is fitted); the mission's stops between moves
+//   (0.2 s) are shorter.
+// Hence, with the tests' numbers (3e-4 rad/s, noise as configured): the mission's script as it
+// was (arcs forward and back at 2.6 m, the approach to 1.4 m, arcs) sees omega (sigma 3e-5 rad/s)
+// but its correlation with delta_yaw is -0.84 and delta_yaw's sigma 0.068 deg, over the gate
+// (stands at the ends do not change that); driving back out to 2.6 m and the arcs there again
+// (the truck ends where it began) takes the correlation to 0.02 and the sigmas to 0.030 deg,
+// 1.8 mm, 1e-5 rad/s. The result's yaw_omega_correlation says which case a run was.
 #include <cstddef>
 #include <span>
 
@@ -65,6 +113,7 @@ namespace forklift::estimation {
 
 // One single-scan detection of the target with the truck's state at its capture time.
 struct MountObservation {
+  double stamp_s = 0.0;       // capture time (the drift's clock)
   geometry::Pose2 vehicle;    // heel pose in the site frame (odometry, at the capture time)
   geometry::MastState mast;   // height and tilt at the capture time
   geometry::Pose2 detection;  // face centre and direction into the target, sensor frame
@@ -85,6 +134,15 @@ struct MountCalibrationConfig {
   double prior_y_sigma_m = 0.02;
   bool estimate_x = false;  // delta_x: weakly observable, see above
   double prior_x_sigma_m = 0.01;
+  // The heading drift omega (see above): the odometry's heading error grows at omega (rad/s) over
+  // the time moved. On by default with a weak prior (a bias learnt over a few seconds is good to
+  // a few 1e-4 rad/s); off, the odometry's heading is taken as it is (the fit before the stamps).
+  // Observations without stamps (all equal) stop the clock: omega then stays at its prior.
+  bool estimate_drift = true;
+  double prior_omega_sigma_radps = 1e-3;
+  // The point of the vehicle frame the odometry integrates along its heading (the drive axle's
+  // centre, OdometryConfig::heel_offset_m behind the heel): the drift turns its path.
+  double odometry_axle_x_m = -0.45;
   // Robust weighting on each detection's whitened residual norm |z| (3 components; a bad
   // detection is a wrong face fit, bad in all of them): Huber weight min(1, huber_k / |z|). Huber
   // bounds each outlier's pull to huber_k sigmas, but what is left of it still adds up over many
@@ -116,6 +174,16 @@ struct MountCalibration {
   double y_sigma_m = 0.0;
   double x_sigma_m = 0.0;
   double yaw_y_correlation = 0.0;
+  // The heading drift (0 unless estimate_drift): the odometry's heading error grew at omega over
+  // the time moved, drift_span_s (the odometry's heading less omega x time moved is the truth).
+  double omega_radps = 0.0;
+  double omega_sigma_radps = 0.0;
+  double drift_span_s = 0.0;
+  // How much of delta_yaw's, delta_y's and the target yaw's uncertainty is the drift's: near +-1,
+  // the manoeuvre cannot tell them apart (see the header).
+  double yaw_omega_correlation = 0.0;
+  double y_omega_correlation = 0.0;
+  double target_yaw_omega_correlation = 0.0;
   geometry::Pose2 target;  // the target face in the site frame: centre, direction into it
   double target_x_sigma_m = 0.0;
   double target_y_sigma_m = 0.0;
@@ -147,9 +215,10 @@ inline constexpr const char* kMountBadConfig =
 inline constexpr const char* kMountSingular =
     "mount calibration: the normal equations are singular";
 
-// Fits the target pose and the mount correction to `observations`, taken with the sensor mounted
-// at `nominal` (the mount the configuration holds). Allocates (a working copy of the
-// observations) and iterates over all of them per step: call it off the control loop.
+// Fits the target pose and the mount correction (and the heading drift) to `observations`, taken
+// with the sensor mounted at `nominal` (the mount the configuration holds), in any order (they
+// are taken in the order of their stamps). Allocates (a working copy of the observations) and
+// iterates over all of them per step: call it off the control loop.
 Result<MountCalibration> calibrate_mount(std::span<const MountObservation> observations,
                                          const geometry::Mount& nominal,
                                          const MountCalibrationConfig& config = {});

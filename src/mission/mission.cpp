@@ -51,6 +51,8 @@ const char* to_string(State state) {
       return "place";
     case State::kLower:
       return "lower";
+    case State::kCalibrate:
+      return "calibrate";
     case State::kDone:
       return "done";
     case State::kFailed:
@@ -89,6 +91,10 @@ const char* to_string(Phase phase) {
       return "drive_in";
     case Phase::kLowerToTravel:
       return "lower_to_travel";
+    case Phase::kScript:
+      return "script";
+    case Phase::kSolving:
+      return "solving";
   }
   return "unknown";
 }
@@ -98,7 +104,9 @@ Mission::Mission(const MissionConfig& config)
       pallet_(config.pallet_filter),
       bed_(config.bed_filter),
       batch_(config.batch),
-      tracker_(config.tracker) {
+      tracker_(config.tracker),
+      observations_(std::make_unique<
+                    std::array<estimation::MountObservation, kMaxCalibrationObservations>>()) {
   if (config_.controller == Controller::kMpc) {
     steering_ = std::make_unique<control::MpcSteering>(config_.steering, config_.mpc);
   } else {
@@ -258,17 +266,24 @@ void Mission::request_plan(const MissionInputs& in, const control::ReferenceLine
 void Mission::update_estimates(const MissionInputs& in) {
   const double dt = have_last_ ? in.now_s - last_now_s_ : 0.0;
   if (have_last_) {
+    travelled_m_ +=
+        std::hypot(in.vehicle.x_m - last_vehicle_.x_m, in.vehicle.y_m - last_vehicle_.y_m);
     pallet_.predict(last_vehicle_, in.vehicle, dt);
     bed_.predict(std::hypot(in.vehicle.x_m - last_vehicle_.x_m, in.vehicle.y_m - last_vehicle_.y_m));
   }
-  const bool tracking = status_.directive.action == Action::kPickup &&
+  const bool tracking = status_.directive.action != Action::kPlace &&
                         (status_.state == State::kApproach || status_.state == State::kAlign ||
-                         status_.state == State::kInsert);
+                         status_.state == State::kInsert || status_.state == State::kCalibrate);
+  const bool collecting = status_.state == State::kCalibrate && status_.phase == Phase::kScript;
   for (const PalletObservation& o : in.pallets) {
     if (!o.site.detected) continue;
     if (status_.state == State::kScan || (status_.state == State::kAlign &&
                                           status_.phase == Phase::kFineSweep)) {
       (void)batch_.add(o.z_m, o.site);
+    }
+    if (collecting && observation_count_ < kMaxCalibrationObservations) {
+      (*observations_)[observation_count_++] = {o.capture_s, o.vehicle, o.mast, o.in_sensor};
+      status_.calibration_observations = observation_count_;
     }
     if (tracking && pallet_.initialised()) {
       estimation::PalletMeasurement m;
@@ -316,8 +331,11 @@ MissionOutputs Mission::step(const MissionInputs& in) {
     if (pending_.support == Support::kTruck) {
       bed_.initialise_from_voi(pending_.voi, in.vehicle, config_.bed_prior);
     }
-    if (pending_.action == Action::kPickup) {
-      status_.carrying = false;
+    observation_count_ = 0;
+    status_.calibration_observations = 0;
+    script_step_ = 0;
+    if (pending_.action != Action::kPlace) {
+      if (pending_.action == Action::kPickup) status_.carrying = false;
       enter(State::kScan, in.now_s, Phase::kWaitStill);
     } else {
       enter(State::kPlace, in.now_s,
@@ -354,6 +372,9 @@ MissionOutputs Mission::step(const MissionInputs& in) {
         case State::kLower:
           step_lower(in, out);
           break;
+        case State::kCalibrate:
+          step_calibrate(in, out);
+          break;
         default:
           break;
       }
@@ -372,13 +393,14 @@ MissionOutputs Mission::step(const MissionInputs& in) {
   p.generation = generation_;
   p.vehicle = in.vehicle;
   p.mast = in.mast;
-  const bool pickup = status_.directive.action == Action::kPickup;
+  const bool pickup = status_.directive.action != Action::kPlace;  // a calibration too
   const bool close = pallet_.initialised() &&
                      tips_to_face(in.vehicle) + config_.tine_lidar_behind_tips_m <
                          config_.min_detection_range_m;
   p.pallet = out.active && pickup && !close &&
              (status_.state == State::kScan || status_.state == State::kApproach ||
-              status_.state == State::kAlign || status_.state == State::kInsert);
+              status_.state == State::kAlign || status_.state == State::kInsert ||
+              status_.state == State::kCalibrate);
   if (pallet_.initialised()) {
     // Tracking: around the estimate, and only faces turned like it.
     p.voi_site = {pallet_.face().x_m, pallet_.face().y_m};
@@ -497,7 +519,8 @@ void Mission::step_scan(const MissionInputs& in, MissionOutputs& out) {
         return;
       }
       ++status_.scan_attempts;
-      if (!tines_fit(r.mean, c.tine_spread_m, c.tine_width_m, 0.01)) {
+      const bool calibrating = status_.directive.action == Action::kCalibrate;
+      if (!calibrating && !tines_fit(r.mean, c.tine_spread_m, c.tine_width_m, 0.01)) {
         if (status_.scan_attempts > c.other_face_attempts) {
           fail("pallet face does not fit the tines", in.now_s);
           return;
@@ -543,10 +566,12 @@ void Mission::step_scan(const MissionInputs& in, MissionOutputs& out) {
       tine_target_m_ =
           support + 0.5 * (slot_bottom_m_ + slot_top_m_) + c.scan_plane_below_tine_top_m;
       enter(State::kApproach, in.now_s, Phase::kPlanning);
+      const double stop_gap = calibrating ? c.calib_far_m : c.pre_insertion_gap_m;
       request_plan(in, target_line(),
-                   -(c.pre_insertion_gap_m + c.tine_length_m + c.heel_offset_m +
-                     c.manoeuvre_extra_m),
-                   out);
+                   -(stop_gap + c.tine_length_m + c.heel_offset_m + c.manoeuvre_extra_m), out);
+      // A start already near: the law must be on the line by the stop, a metre before it.
+      out.plan_request.converged_by_along_m =
+          -(stop_gap + 1.0 + c.tine_length_m + c.heel_offset_m);
       break;
     }
     default:
@@ -616,11 +641,21 @@ void Mission::step_approach(const MissionInputs& in, MissionOutputs& out) {
                                     0.0, 1.0);
         v = c.insertion_speed_mps + t * (c.approach_speed_mps - c.insertion_speed_mps);
       }
-      v = std::min(v, stopping_speed(d - c.pre_insertion_gap_m, c.stop_decel_mps2, 0.03,
-                                     c.stop_tolerance_m));
+      const bool calibrating = status_.directive.action == Action::kCalibrate;
+      v = std::min(v, stopping_speed(d - (calibrating ? c.calib_far_m : c.pre_insertion_gap_m),
+                                     c.stop_decel_mps2, 0.03, c.stop_tolerance_m));
       if (v == 0.0) {
         stand(out);
-        if (in.standing) enter(State::kAlign, in.now_s, Phase::kWaitStill);
+        if (in.standing) {
+          if (calibrating) {
+            script_step_ = 0;
+            step_start_ = in.vehicle;
+            travelled_at_step_m_ = travelled_m_;
+            enter(State::kCalibrate, in.now_s, Phase::kScript);
+          } else {
+            enter(State::kAlign, in.now_s, Phase::kWaitStill);
+          }
+        }
         return;
       }
       (void)follow_line(in, target_line(), v, out, d < c.fine_from_m);
@@ -789,19 +824,31 @@ void Mission::step_lift(const MissionInputs& in, MissionOutputs& out) {
 
 void Mission::step_back_out(const MissionInputs& in, MissionOutputs& out) {
   const MissionConfig& c = config_;
-  out.setpoint.mode = control::JogMode::kInsertion;
+  // Out of a pallet just set down, or a lifted one low on the ground: the approach's limits. A
+  // raised load (from a bed) creeps at the insertion's.
+  const bool raised_load =
+      status_.directive.action == Action::kPickup && status_.directive.support == Support::kTruck;
+  out.setpoint.mode = raised_load ? control::JogMode::kInsertion : control::JogMode::kApproach;
   if (state_age(in.now_s) > c.back_out_timeout_s) {
     fail("back-out timeout", in.now_s);
     return;
   }
-  // Picked: back out until the pallet is clear of where it stood. Placed: until the tips are out
-  // of the pallet and clear of it.
+  // Picked: back out until the pallet is clear of where it stood (from a bed: its far end clear of
+  // the edge). Placed: until the tips are out of the pallet and clear of it.
   const bool placed = status_.directive.action == Action::kPlace;
-  const double needed = placed ? c.tine_length_m + 0.3 : c.back_out_m;
+  const bool truck = status_.directive.support == Support::kTruck;
+  double needed = c.back_out_m;
+  if (placed) {
+    needed = c.tine_length_m + 0.3;
+  } else if (truck) {
+    needed = c.tine_length_m + 0.1;  // the tips off the bed before the tines come down
+  }
   const double moved = tips_to_face(in.vehicle) - back_out_from_along_m_;
   const double left = needed - moved;
-  const double v = std::min(c.back_out_speed_mps,
-                            stopping_speed(left, c.stop_decel_mps2, 0.03, c.stop_tolerance_m));
+  // Empty tines, or a load low: the approach speed; a raised load creeps.
+  const double cruise = raised_load ? c.back_out_speed_mps : c.approach_speed_mps;
+  const double v =
+      std::min(cruise, stopping_speed(left, c.stop_decel_mps2, 0.03, c.stop_tolerance_m));
   if (v == 0.0) {
     stand(out);
     if (in.standing) enter(State::kLower, in.now_s, Phase::kLowerToTravel);
@@ -992,6 +1039,87 @@ void Mission::step_place(const MissionInputs& in, MissionOutputs& out) {
     default:
       break;
   }
+}
+
+// ---- Calibration --------------------------------------------------------------------------
+
+void Mission::step_calibrate(const MissionInputs& in, MissionOutputs& out) {
+  const MissionConfig& c = config_;
+  out.setpoint.mode = control::JogMode::kInsertion;
+  if (state_age(in.now_s) > c.calibrate_timeout_s) {
+    fail("calibration did not finish", in.now_s);
+    return;
+  }
+  if (status_.phase == Phase::kSolving) {
+    stand(out);
+    if (in.calibration != nullptr) {
+      status_.calibration = *in.calibration;
+      status_.has_calibration = true;
+      enter(State::kDone, in.now_s);
+    } else if (in.calibration_error != nullptr) {
+      fail(in.calibration_error, in.now_s);
+    }
+    return;
+  }
+  // The script (estimation/mount_calibration.hpp): four arcs (forward and back the same way, each
+  // side) at the far distance, straight in to the near one, four arcs, straight back out, four
+  // arcs. Arcs end where they began, so the target stays in view; driving back out separates the
+  // odometry's heading drift from the mount's yaw (the drift keeps growing, the mount's effect
+  // reverses with the range).
+  constexpr int kArcs = 4;
+  constexpr int kIn = kArcs;
+  constexpr int kOut = 2 * kArcs + 1;
+  constexpr int kSteps = 3 * kArcs + 2;
+  if (script_step_ >= kSteps) {
+    stand(out);
+    out.calibration_requested = true;
+    out.calibration_observations = {observations_->data(), observation_count_};
+    status_.phase = Phase::kSolving;
+    phase_since_s_ = in.now_s;
+    return;
+  }
+  const auto next = [&] {
+    ++script_step_;
+    step_start_ = in.vehicle;
+    travelled_at_step_m_ = travelled_m_;
+  };
+  if (script_step_ == kIn || script_step_ == kOut) {
+    const bool in_step = script_step_ == kIn;
+    const double left = in_step ? tips_to_face(in.vehicle) - c.calib_near_m
+                                : c.calib_far_m - tips_to_face(in.vehicle);
+    const double v = std::min(c.calib_speed_mps,
+                              stopping_speed(left, c.stop_decel_mps2, 0.03, c.stop_tolerance_m));
+    if (v == 0.0) {
+      stand(out);
+      if (in.standing) next();
+      return;
+    }
+    if (in_step) {
+      (void)follow_line(in, target_line(), v, out);
+    } else {
+      // Straight back (the law steers forward only); the arcs at the far end do not need the line.
+      steer_cmd_ = 0.0;
+      out.setpoint.motion = true;
+      out.setpoint.speed_mps = -v;
+      out.setpoint.steer_rad = 0.0;
+    }
+    return;
+  }
+  const int arc = script_step_ % (kArcs + 1);  // 0..3 within its group
+  const double steer = (arc < 2 ? 1.0 : -1.0) * c.calib_steer_rad;
+  const double direction = arc % 2 == 0 ? 1.0 : -1.0;
+  const double left = c.calib_arc_m - (travelled_m_ - travelled_at_step_m_);
+  const double v = std::min(c.calib_speed_mps,
+                            stopping_speed(left, c.stop_decel_mps2, 0.03, c.stop_tolerance_m));
+  steer_cmd_ = steer;
+  if (v == 0.0) {
+    stand(out);
+    if (in.standing) next();
+    return;
+  }
+  out.setpoint.motion = true;
+  out.setpoint.speed_mps = direction * v;
+  out.setpoint.steer_rad = steer;
 }
 
 }  // namespace forklift::mission

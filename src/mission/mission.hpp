@@ -18,6 +18,7 @@
 #include "control/mpc_steering.hpp"
 #include "control/path_tracker.hpp"
 #include "control/steering.hpp"
+#include "estimation/mount_calibration.hpp"
 #include "estimation/pallet_filter.hpp"
 #include "estimation/truck_bed_filter.hpp"
 #include "geometry/carriage.hpp"
@@ -28,7 +29,8 @@
 
 namespace forklift::mission {
 
-enum class Action : std::uint8_t { kPickup, kPlace };
+// kCalibrate: forkliftctl calibrate tine-lidar, in front of a pallet (the target).
+enum class Action : std::uint8_t { kPickup, kPlace, kCalibrate };
 enum class Support : std::uint8_t { kGround, kTruck };
 
 // forkliftctl pickup --from ground|truck --voi X,Y,R / place --on ground|truck --voi X,Y,R.
@@ -49,6 +51,7 @@ enum class State : std::uint8_t {
   kBackOut,
   kPlace,  // carrying: to the set-down pose
   kLower,
+  kCalibrate,  // turns, a straight approach and turns in front of the target, then the fit
   kDone,
   kFailed,
   kAborted,
@@ -70,6 +73,8 @@ enum class Phase : std::uint8_t {
   kRetreat,
   kDriveIn,
   kLowerToTravel,
+  kScript,   // calibration: the scripted moves
+  kSolving,  // calibration: the fit runs off the loop
 };
 const char* to_string(Phase phase);
 
@@ -90,7 +95,7 @@ struct MissionConfig {
   // the heading left to converge on its own). docs/closed-loop.md has the comparison.
   control::SteeringGeometry fine_steering{1.6, 0.45, 1.0, 0.7};
   control::SteeringLawGains fine_law{10.0, 3.5};
-  double fine_from_m = 2.5;  // tips this far from the face: the fine law, at the insertion speed
+  double fine_from_m = 1.8;  // tips this far from the face: the fine law, at the insertion speed
   control::MpcConfig mpc{};
   control::PathTrackerConfig tracker{};
   double heel_offset_m = 0.45;  // drive axle to tine heel
@@ -107,11 +112,11 @@ struct MissionConfig {
 
   // Speeds (m/s) and where they change (distances of the tine tips to the face).
   double travel_speed_mps = 0.8;
-  double approach_speed_mps = 0.45;
+  double approach_speed_mps = 0.5;
   double insertion_speed_mps = 0.2;
-  double slow_down_from_m = 3.5;  // tips this far from the face: start slowing
-  double insertion_speed_at_m = 2.5;
-  double back_out_speed_mps = 0.2;
+  double slow_down_from_m = 2.8;  // tips this far from the face: start slowing
+  double insertion_speed_at_m = 1.8;
+  double back_out_speed_mps = 0.2;  // with the load raised (the supervisor's creep); else approach
   double stop_decel_mps2 = 0.3;   // profile to a stop point
   double stop_tolerance_m = 0.01;
 
@@ -119,13 +124,13 @@ struct MissionConfig {
   // the slots, at this speed.
   double sweep_below_m = 0.03;
   double sweep_above_m = 0.20;
-  double sweep_speed_mps = 0.05;
+  double sweep_speed_mps = 0.08;  // 2 scans per centimetre at 40 Hz
 
   double mast_tolerance_m = 0.004;
   double mast_gain_per_s = 3.0;  // lift speed per metre of height error
-  double max_lift_mps = 0.25;
-  double voi_scan_range_m = 6.0;   // a VOI farther than this: drive nearer before scanning
-  double voi_approach_to_m = 4.0;  // ... to this distance
+  double max_lift_mps = 0.3;
+  double voi_scan_range_m = 7.0;   // a VOI farther than this: drive nearer before scanning
+  double voi_approach_to_m = 5.0;  // ... to this distance
   double bed_search_s = 3.0;  // the bed not seen standing this long: drive nearer, facing the VOI
   double track_voi_radius_m = 0.8;  // once the filter has the pallet: VOI around its estimate
   // The tine LIDAR closer than this to the face sees the blocks' sides and the slots' insides, not
@@ -135,7 +140,7 @@ struct MissionConfig {
 
   // The approach: the pre-insertion pose has the tips this far before the face; a manoeuvre ends
   // this much farther back, for the law to settle on the line.
-  double pre_insertion_gap_m = 1.2;
+  double pre_insertion_gap_m = 0.6;
   double manoeuvre_extra_m = 2.5;
   double turning_radius_m = 1.6;
   bool allow_direct = true;
@@ -151,9 +156,22 @@ struct MissionConfig {
   double bed_edge_clearance_m = 0.02;  // heel to the bed edge, at most
   double min_insertion_share = 0.6;  // of the pallet depth, or the lift would tip it
 
+  // Calibration (forkliftctl calibrate tine-lidar): the law brings the tips calib_far_m from the
+  // face; there the truck turns on short arcs each way, drives straight to calib_near_m, turns
+  // again, drives straight back out and turns once more (estimation/mount_calibration.hpp: a
+  // straight drive gives the yaw, turns at two places the lateral offset too, and the way back
+  // tells the odometry's heading drift from the mount's yaw). An arc of 0.4 m at 0.9 rad turns the
+  // truck 18 deg.
+  double calib_far_m = 2.6;
+  double calib_near_m = 1.4;
+  double calib_arc_m = 0.4;
+  double calib_steer_rad = 0.9;
+  double calib_speed_mps = 0.2;
+  double calibrate_timeout_s = 150.0;
+
   double lift_clearance_m = 0.07;  // above the slot top, to carry
   double travel_height_m = 0.15;   // tine top above the ground while carrying
-  double back_out_m = 1.2;         // beyond the tines' length
+  double back_out_m = 0.4;  // a lifted pallet on the ground: this far back; from a bed: clear of it
   double set_down_clearance_m = 0.05;  // pallet bottom above the bed while driving over it
 
   // Time limits (s).
@@ -183,6 +201,11 @@ struct PalletObservation {
   double capture_s = 0.0;
   double z_m = 0.0;      // height of the scan plane at the face (the batch's height)
   double range_m = 0.0;  // sensor to face
+  // The same detection as the sensor saw it, and the truck's pose and mast at its capture (what
+  // the mount calibration fits).
+  geometry::Pose2 in_sensor;
+  geometry::Pose2 vehicle;
+  geometry::MastState mast;
   perception::PalletDetection site;  // x, y, yaw in the site frame
 };
 
@@ -198,6 +221,8 @@ struct MissionInputs {
   std::span<const PalletObservation> pallets;
   std::span<const estimation::BedMeasurement> beds;
   const control::ApproachPlan* plan = nullptr;  // a plan that arrived this tick
+  const estimation::MountCalibration* calibration = nullptr;  // a fit that arrived this tick
+  const char* calibration_error = nullptr;                   // ... or why it failed
 };
 
 struct MissionOutputs {
@@ -207,6 +232,9 @@ struct MissionOutputs {
   perception::PerceptionRequest perception;
   bool plan_requested = false;  // this tick: plan_request goes to the planner
   control::ApproachRequest plan_request;
+  // This tick: fit the mount to these observations (they stay valid until the fit's answer).
+  bool calibration_requested = false;
+  std::span<const estimation::MountObservation> calibration_observations;
 };
 
 // What status and the campaign's trace show.
@@ -248,6 +276,10 @@ struct MissionStatus {
   double batch_slot_top_m = 0.0;
   std::size_t batch_used = 0;
   int scan_attempts = 0;
+  // Calibration: the observations taken, and the last fit (valid when has_calibration).
+  std::size_t calibration_observations = 0;
+  bool has_calibration = false;
+  estimation::MountCalibration calibration;
 };
 
 class Mission {
@@ -338,6 +370,15 @@ class Mission {
   control::ReferenceLine place_line_{};  // place: the line the heel follows to the target
   double place_target_along_m_ = 0.0;  // heel's target along place_line_
   double steer_cmd_ = 0.0;
+  // Calibration: the script's step, where it started (odometry distance), the observations.
+  void step_calibrate(const MissionInputs& in, MissionOutputs& out);
+  static constexpr std::size_t kMaxCalibrationObservations = 2048;
+  std::unique_ptr<std::array<estimation::MountObservation, kMaxCalibrationObservations>> observations_;
+  std::size_t observation_count_ = 0;
+  int script_step_ = 0;
+  geometry::Pose2 step_start_{};
+  double travelled_m_ = 0.0;  // path length driven (from the odometry poses)
+  double travelled_at_step_m_ = 0.0;
   control::ReferenceLine voi_line_{};
   bool approached_voi_ = false;  // drove nearer the VOI once already
   bool want_yaw_ = false;  // the scan looks for a face of this orientation

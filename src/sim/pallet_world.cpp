@@ -288,7 +288,10 @@ void PalletWorld::carry(const ForkliftState& truck, double time_s) {
   const double bottom = tine_top - grip_z_m_;
   const double support = support_below(pose);
   const double ground = std::abs(support);
-  if (bottom <= ground && truck.lift_velocity_mps <= 0.0) {
+  // Lowered onto what is under it; a carried pallet far below a bed's top was driven into the bed
+  // (the truck check below), it is not set down there.
+  constexpr double kSetDownBandM = 0.05;
+  if (bottom <= ground && bottom > ground - kSetDownBandM && truck.lift_velocity_mps <= 0.0) {
     pose_ = pose;
     z_ = ground;
     state_ = PalletState::kResting;
@@ -300,7 +303,7 @@ void PalletWorld::carry(const ForkliftState& truck, double time_s) {
     return;
   }
   pose_ = pose;
-  z_ = std::max(bottom, ground);
+  z_ = bottom;
   place_pallet();
   // A carried pallet must not be driven into the truck.
   if (truck_index_ >= 0) {

@@ -49,6 +49,7 @@ void add_campaign_commands(CLI::App& app, CommandRegistry& registry) {
     int jobs = 1;
     int trial = -1;
     bool json = false;
+    bool calibrate = false;
     double max_trial_s = 300.0;
   };
   auto o = std::make_shared<Options>();
@@ -72,6 +73,9 @@ void add_campaign_commands(CLI::App& app, CommandRegistry& registry) {
   cmd->add_option("--trace", o->trace, "with --trial: write a JSON Lines trace (10 Hz)");
   cmd->add_option("--max-trial-s", o->max_trial_s, "virtual time limit of a trial")
       ->check(CLI::PositiveNumber);
+  cmd->add_flag("--calibrate", o->calibrate,
+               "calibrate the tine LIDAR first in each trial (forkliftctl calibrate tine-lidar, "
+               "from the trial's start in front of its pallet), then run the mission with it");
   cmd->add_option("--out", o->out, "write report.json, SVG figures, README.md and index.html here");
   cmd->add_flag("--json", o->json, "print the report JSON on stdout");
   registry.on(cmd, [o] {
@@ -112,6 +116,7 @@ void add_campaign_commands(CLI::App& app, CommandRegistry& registry) {
       options.trial.trace = &trace;
     }
     options.trial.controller = o->controller;
+    options.trial.calibrate = o->calibrate;
     options.trial.max_trial_s = o->max_trial_s;
     options.seed = o->seed;
     options.jobs = o->jobs;
@@ -137,7 +142,8 @@ void add_campaign_commands(CLI::App& app, CommandRegistry& registry) {
                         (o->scenario.empty() ? std::string() : " --scenario " + o->scenario) +
                         " --trials " + std::to_string(o->trials) + " --seed " +
                         std::to_string(o->seed) + " --jobs " + std::to_string(o->jobs) +
-                        (o->controller.empty() ? std::string() : " --controller " + o->controller);
+                        (o->controller.empty() ? std::string() : " --controller " + o->controller) +
+                        (o->calibrate ? " --calibrate" : "");
     const nlohmann::json summary = app::campaign_summary(records, meta);
     if (!o->out.empty()) app::write_campaign_outputs(o->out, records, meta);
     if (o->json) {
@@ -154,6 +160,16 @@ void add_campaign_commands(CLI::App& app, CommandRegistry& registry) {
           summary["heading_error_deg"].is_null() ? 0.0
                                                  : summary["heading_error_deg"]["p95"].get<double>(),
           summary["sim_s"].get<double>(), meta.wall_s, o->jobs);
+      if (summary.contains("calibration")) {
+        const auto& c = summary["calibration"];
+        std::cout << fmt::format(
+            "calibration: {} of {} trials calibrated; mounting yaw error p95 {:.3f} deg, after "
+            "calibration p95 {:.3f} deg\n",
+            c["calibrated"].get<int>(), c["trials"].get<int>(),
+            c["mount_yaw_error_deg"].is_null() ? 0.0 : c["mount_yaw_error_deg"]["p95"].get<double>(),
+            c["residual_yaw_error_deg"].is_null() ? 0.0
+                                                  : c["residual_yaw_error_deg"]["p95"].get<double>());
+      }
       for (const auto& f : summary["failures"]) {
         std::cout << "  trial " << f["trial"].get<int>() << " (" << f["scenario"].get<std::string>()
                   << "): " << f["reason"].get<std::string>() << " in "

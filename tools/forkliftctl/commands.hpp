@@ -56,5 +56,7 @@ void add_lidar_commands(CLI::App& app, CommandRegistry& registry);
 void add_detect_commands(CLI::App& app, CommandRegistry& registry);
 void add_eval_perception_commands(CLI::App& app, CommandRegistry& registry);
 void add_campaign_commands(CLI::App& app, CommandRegistry& registry);
+void add_calibrate_commands(CLI::App& app, CommandRegistry& registry, const Globals& globals);
+void add_demo_commands(CLI::App& app, CommandRegistry& registry, const Globals& globals);
 
 }  // namespace forkliftctl

@@ -27,6 +27,8 @@ int main(int argc, char** argv) {
   forkliftctl::add_detect_commands(cli, registry);
   forkliftctl::add_eval_perception_commands(cli, registry);
   forkliftctl::add_campaign_commands(cli, registry);
+  forkliftctl::add_calibrate_commands(cli, registry, globals);
+  forkliftctl::add_demo_commands(cli, registry, globals);
 
   try {
     cli.parse(argc, argv);

@@ -1,6 +1,7 @@
 #include "core/loop_executor.hpp"
 
 #include <gtest/gtest.h>
+#include <pthread.h>
 #include <sched.h>
 
 #include <array>
@@ -58,6 +59,25 @@ TEST(NextDeadline, KeepsPhaseOverLargeTimes) {
   EXPECT_EQ((n.deadline_ns - start) % period, 0);
 }
 
+TEST(FirstDeadline, IsTheFirstGridPointAtLeastOnePeriodAhead) {
+  const std::int64_t period = 10'000'000;  // 100 Hz
+  // Phase 0: whole multiples of the period.
+  EXPECT_EQ(first_deadline(1'234'567'890, period, 0), 1'250'000'000);
+  EXPECT_EQ(first_deadline(1'240'000'000, period, 0), 1'250'000'000);  // exactly one period
+  EXPECT_EQ(first_deadline(1'240'000'001, period, 0), 1'260'000'000);
+  // A phase, also given as more than a period or negative (taken modulo the period).
+  EXPECT_EQ(first_deadline(1'234'567'890, period, 2'500'000), 1'252'500'000);
+  EXPECT_EQ(first_deadline(1'234'567'890, period, 12'500'000), 1'252'500'000);
+  EXPECT_EQ(first_deadline(1'234'567'890, period, -7'500'000), 1'252'500'000);
+  EXPECT_EQ(first_deadline(-15'000'000, period, 0), 0);  // floor division below zero
+  for (std::int64_t now = 0; now < 3 * period; now += 777'777) {
+    const std::int64_t d = first_deadline(now, period, 1'000);
+    EXPECT_EQ((d - 1'000) % period, 0) << now;
+    EXPECT_GE(d, now + period) << now;
+    EXPECT_LT(d, now + 2 * period) << now;
+  }
+}
+
 TEST(PeriodForRate, RoundsToNanosecondsAndRejectsBadRates) {
   EXPECT_EQ(period_ns_for(100.0), 10'000'000);
   EXPECT_EQ(period_ns_for(3.0), 333'333'333);
@@ -66,6 +86,9 @@ TEST(PeriodForRate, RoundsToNanosecondsAndRejectsBadRates) {
   EXPECT_THROW((void)period_ns_for(std::nan("")), std::invalid_argument);
   EXPECT_THROW((void)period_ns_for(2e6), std::invalid_argument);  // 0.5 us period
   EXPECT_THROW(LoopExecutor(at_rate(0.0)), std::invalid_argument);
+  LoopConfig bad_phase = at_rate(100.0);
+  bad_phase.phase_s = std::nan("");
+  EXPECT_THROW(LoopExecutor{bad_phase}, std::invalid_argument);
 }
 
 std::uint64_t total(const std::array<std::uint64_t, LatencyHistogram::kBucketCount>& h) {
@@ -118,6 +141,8 @@ TEST(LoopExecutor, RunsCyclesWithConsistentStatisticsAndNoAllocation) {
     const Tick& t = rec.ticks[i];
     EXPECT_EQ(t.cycle, i);
     EXPECT_GE(t.wake_s, t.deadline_s);
+    // Phase 0: every deadline is a whole multiple of the 2 ms period of CLOCK_MONOTONIC.
+    EXPECT_NEAR(std::remainder(t.deadline_s, 2e-3), 0.0, 1e-6) << i;
     if (i == 0) continue;
     const double periods = (t.deadline_s - rec.ticks[i - 1].deadline_s) / 2e-3;
     const double whole = std::round(periods);
@@ -132,6 +157,20 @@ TEST(LoopExecutor, RunsCyclesWithConsistentStatisticsAndNoAllocation) {
   EXPECT_LE(skipped, s.skipped_cycles);
   EXPECT_LE(overrun_cycles, s.overruns);
   EXPECT_LE(s.overruns, overrun_cycles + 1);
+}
+
+TEST(LoopExecutor, NamesItsThreadWithAtMost15Characters) {
+  LoopConfig config = at_rate(1000.0, 0);
+  config.name = "fl-a-very-long-loop-name";
+  LoopExecutor loop(config);
+  std::array<char, 16> name{};
+  LoopExecutor* self = &loop;
+  (void)loop.start([&name, self](const Tick&) {
+    (void)pthread_getname_np(pthread_self(), name.data(), name.size());
+    self->request_stop();
+  });
+  loop.join();
+  EXPECT_STREQ(name.data(), "fl-a-very-long-");
 }
 
 TEST(LoopExecutor, CountsExactlyOneAllocationPerAllocatingCycle) {
