@@ -23,6 +23,7 @@ void TruckBedFilter::initialise_from_voi(const geometry::Point2& voi, const geom
            .asDiagonal();
   initialised_ = true;
   rejections_in_a_row_ = 0;
+  accepted_ = rejected_ = two_sided_ = 0;
 }
 
 void TruckBedFilter::initialise(const BedMeasurement& m) {
@@ -44,6 +45,33 @@ void TruckBedFilter::predict(double distance_driven_m) {
 
 BedUpdate TruckBedFilter::update(const BedMeasurement& m) {
   if (!initialised_) return BedUpdate::kNotInitialised;
+  const bool both = m.has_left && m.has_right;
+  // One edge point cannot turn the line reliably while its heading is still the prior's: until
+  // both sides have been seen, a one-sided point moves only the height and the edge's distance.
+  const bool hold_yaw = !both && two_sided_ < config_.two_sided_before_one_sided;
+  if (both) {
+    // The two points' own heading: a pair that disagrees with the estimate by more than the
+    // guard saw something else with one of its planes (a load, a wheel), whatever the gate says
+    // while the prior is still loose.
+    const double yaw_m = std::atan2(-(m.left.x_m - m.right.x_m), m.left.y_m - m.right.y_m);
+    if (std::abs(geometry::wrap_angle(yaw_m - x_(2))) > config_.max_pair_yaw_change_rad) {
+      ++rejected_;
+      return BedUpdate::kRejected;
+    }
+    if (two_sided_ == 0) {
+      // The first pair fixes the line; the prior only judged it.
+      const double h = x_(0);
+      const BedMatrix p_prior = p_;
+      initialise(m);
+      if (std::abs(m.height_m - h) > 3.0 * std::sqrt(p_prior(0, 0))) {
+        x_(0) = h;
+        p_(0, 0) = p_prior(0, 0);
+      }
+      ++accepted_;
+      ++two_sided_;
+      return BedUpdate::kAccepted;
+    }
+  }
   const double yaw = x_(2), rho = x_(1);
   const double c = std::cos(yaw), s = std::sin(yaw);
   // Observed: the height, and each edge point's distance from the line (zero when on it).
@@ -53,8 +81,8 @@ BedUpdate TruckBedFilter::update(const BedMeasurement& m) {
   Eigen::Matrix3d jh = Eigen::Matrix3d::Zero();
   jh(0, 0) = 1.0;
   jh(1, 1) = jh(2, 1) = -1.0;
-  jh(1, 2) = -s * m.left.x_m + c * m.left.y_m;
-  jh(2, 2) = -s * m.right.x_m + c * m.right.y_m;
+  jh(1, 2) = hold_yaw ? 0.0 : -s * m.left.x_m + c * m.left.y_m;
+  jh(2, 2) = hold_yaw ? 0.0 : -s * m.right.x_m + c * m.right.y_m;
   // A side that did not see the bed: its row carries no information (a variance of 1e6 m^2).
   constexpr double kNoInformation = 1e6;
   const Eigen::Matrix3d r =
@@ -84,6 +112,7 @@ BedUpdate TruckBedFilter::update(const BedMeasurement& m) {
   const Eigen::Matrix3d i_kh = Eigen::Matrix3d::Identity() - k * jh;
   p_ = i_kh * p_ * i_kh.transpose() + k * r * k.transpose();
   ++accepted_;
+  if (both) ++two_sided_;
   return BedUpdate::kAccepted;
 }
 

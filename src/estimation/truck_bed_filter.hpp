@@ -40,9 +40,19 @@ struct TruckBedFilterConfig {
   double drift_per_m = 0.01;     // odometry drift moves the edge estimate (per metre driven)
   double gate_chi2 = 11.34;      // chi-square, 3 degrees of freedom, 99 %
   std::uint32_t reinit_after_rejections = 15;
+  std::uint32_t two_sided_before_one_sided = 5;  // accepted two-sided updates first
+  double max_pair_yaw_change_rad = 0.3;  // a pair's own heading this far off the estimate: not it
 };
 
-enum class BedUpdate : std::uint8_t { kAccepted, kRejected, kReinitialised, kNotInitialised };
+// kIgnored: a one-sided measurement before both sides have fixed the bed's heading (one edge
+// point against the prior's loose heading would turn the line about it).
+enum class BedUpdate : std::uint8_t {
+  kAccepted,
+  kRejected,
+  kReinitialised,
+  kNotInitialised,
+  kIgnored
+};
 
 class TruckBedFilter {
  public:
@@ -79,6 +89,7 @@ class TruckBedFilter {
   bool initialised_ = false;
   std::uint64_t accepted_ = 0;
   std::uint64_t rejected_ = 0;
+  std::uint64_t two_sided_ = 0;  // accepted updates with both points
   std::uint32_t rejections_in_a_row_ = 0;
   double last_d2_ = 0.0;
 };

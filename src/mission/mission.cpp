@@ -324,6 +324,7 @@ MissionOutputs Mission::step(const MissionInputs& in) {
     status_.scan_attempts = 0;
     want_yaw_ = false;
     approached_voi_ = false;
+    rescanned_nearer_ = false;
     path_owner_ = nullptr;
     steering_->reset(in.steer_rad);
     steer_cmd_ = in.steer_rad;
@@ -426,7 +427,7 @@ MissionOutputs Mission::step(const MissionInputs& in) {
     p.bed_prior.distance_min_m = std::max(0.05, edge - d_window);
     p.bed_prior.distance_max_m = edge + d_window;
     p.bed_prior.yaw_rad = geometry::wrap_angle(bed_.yaw_rad() - in.vehicle.yaw_rad);
-    p.bed_prior.yaw_tolerance_rad = std::max(0.1, 3.0 * std::sqrt(c(2, 2)));
+    p.bed_prior.yaw_tolerance_rad = std::clamp(3.0 * std::sqrt(c(2, 2)), 0.1, 0.35);
   }
 
   // Status.
@@ -477,6 +478,7 @@ void Mission::step_scan(const MissionInputs& in, MissionOutputs& out) {
         if (voi_out_of_view(in) && !approached_voi_) {
           approached_voi_ = true;
           start_to_voi(in);
+          to_voi_stop_m_ = c.voi_approach_to_m;
           enter(State::kApproach, in.now_s, Phase::kToVoi);
           return;
         }
@@ -493,6 +495,7 @@ void Mission::step_scan(const MissionInputs& in, MissionOutputs& out) {
       } else if (!approached_voi_ && in.now_s - phase_since_s_ > c.bed_search_s) {
         approached_voi_ = true;
         start_to_voi(in);
+        to_voi_stop_m_ = c.voi_approach_to_m;
         enter(State::kApproach, in.now_s, Phase::kToVoi);
       }
       break;
@@ -515,6 +518,16 @@ void Mission::step_scan(const MissionInputs& in, MissionOutputs& out) {
       const perception::BatchResult r = batch_.evaluate();
       status_.batch_used = r.used;
       if (!r.detected) {
+        // Far away a face gives few returns (a 35 mm stringer one ray at 8 m): once more, nearer.
+        const geometry::Point2 voi = status_.directive.voi;
+        const double distance = std::hypot(voi.x_m - in.vehicle.x_m, voi.y_m - in.vehicle.y_m);
+        if (!rescanned_nearer_ && distance > c.rescan_from_m + 0.5) {
+          rescanned_nearer_ = true;
+          start_to_voi(in);
+          enter(State::kApproach, in.now_s, Phase::kToVoi);
+          to_voi_stop_m_ = c.rescan_from_m;
+          return;
+        }
         fail("pallet not detected", in.now_s);
         return;
       }
@@ -589,7 +602,7 @@ void Mission::step_approach(const MissionInputs& in, MissionOutputs& out) {
   if (status_.phase != Phase::kToVoi) (void)mast_to(in, tine_target_m_, out);
   switch (status_.phase) {
     case Phase::kToVoi:
-      if (to_voi(in, c.voi_approach_to_m, out)) enter(State::kScan, in.now_s, Phase::kWaitStill);
+      if (to_voi(in, to_voi_stop_m_, out)) enter(State::kScan, in.now_s, Phase::kWaitStill);
       break;
     case Phase::kPlanning:
       if (in.plan != nullptr && in.plan->id == plan_id_) {

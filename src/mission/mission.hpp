@@ -131,7 +131,8 @@ struct MissionConfig {
   double max_lift_mps = 0.3;
   double voi_scan_range_m = 7.0;   // a VOI farther than this: drive nearer before scanning
   double voi_approach_to_m = 5.0;  // ... to this distance
-  double bed_search_s = 3.0;  // the bed not seen standing this long: drive nearer, facing the VOI
+  double bed_search_s = 3.0;
+  double rescan_from_m = 3.5;  // a scan that finds nothing is repeated this near the VOI  // the bed not seen standing this long: drive nearer, facing the VOI
   double track_voi_radius_m = 0.8;  // once the filter has the pallet: VOI around its estimate
   // The tine LIDAR closer than this to the face sees the blocks' sides and the slots' insides, not
   // the face: detection stops there and the estimate is held for the last centimetres.
@@ -381,6 +382,8 @@ class Mission {
   double travelled_at_step_m_ = 0.0;
   control::ReferenceLine voi_line_{};
   bool approached_voi_ = false;  // drove nearer the VOI once already
+  bool rescanned_nearer_ = false;  // the scan found nothing and was repeated nearer
+  double to_voi_stop_m_ = 5.0;
   bool want_yaw_ = false;  // the scan looks for a face of this orientation
   double want_yaw_rad_ = 0.0;
 };

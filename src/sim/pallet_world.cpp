@@ -308,7 +308,9 @@ void PalletWorld::carry(const ForkliftState& truck, double time_s) {
   // A carried pallet must not be driven into the truck.
   if (truck_index_ >= 0) {
     const SceneObject& t = scene_.objects[static_cast<std::size_t>(truck_index_)];
-    const Aabb body{Eigen::Vector3d(0.0, -0.5 * size_.width_m, 0.0),
+    // Resting on the bed as it is lifted off: its bottom on the deck is not a collision.
+    constexpr double kLiftOffM = 0.01;
+    const Aabb body{Eigen::Vector3d(0.0, -0.5 * size_.width_m, kLiftOffM),
                     Eigen::Vector3d(size_.depth_m, 0.5 * size_.width_m, size_.height_m)};
     const SceneObject& p = scene_.objects[static_cast<std::size_t>(pallet_index_)];
     const Obb b = to_frame(object_frame(t).inverse() * object_frame(p), body);
