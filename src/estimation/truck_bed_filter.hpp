@@ -37,7 +37,7 @@ struct BedMeasurement {
 struct TruckBedFilterConfig {
   double sigma_point_m = 0.01;   // an edge point along the bed's normal
   double sigma_height_m = 0.01;
-  double drift_per_m = 0.01;     // odometry drift moves the edge estimate (per metre driven)
+  double drift_per_m = 0.04;     // odometry drift moves the edge estimate (per metre driven: slip)
   double gate_chi2 = 11.34;      // chi-square, 3 degrees of freedom, 99 %
   std::uint32_t reinit_after_rejections = 15;
   std::uint32_t two_sided_before_one_sided = 5;  // accepted two-sided updates first
