@@ -83,8 +83,8 @@ geometry::Mount default_mount(std::string_view name);
 struct MissionSection {
   std::string controller = "steering-law";  // "steering-law" (seed 000) or "mpc" (seed 003)
   double travel_speed_mps = 0.8;
-  double approach_speed_mps = 0.45;
-  double insertion_speed_mps = 0.15;
+  double approach_speed_mps = 0.5;
+  double insertion_speed_mps = 0.2;
   double tine_length_m = 1.2;
   double nominal_bed_height_m = 1.0;  // the truck-bed filter's prior (seed 000: 1 m)
 };

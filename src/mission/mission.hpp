@@ -7,7 +7,7 @@
 // comes in as plain inputs (odometry, the mast, detections already placed in the site frame, the
 // planner's answer); what it wants goes out as a setpoint for the safety supervisor, a perception
 // request and a planning request. Nothing allocates; every state has a timeout and every failure
-// a name, and a failure stops the truck (docs/mission.md).
+// a name, and a failure stops the truck (docs/closed-loop.md).
 #include <array>
 #include <cstdint>
 #include <memory>

@@ -219,7 +219,8 @@ TEST_F(ConfigEdit, ReadsBackWhatWasPrintedForManyValues) {
   for (const double y : {0.264, 0.2680004999, -0.0123456789, 1e-7, 0.0}) {
     for (const double yaw : {0.0, 0.30000499, -0.123456, 179.99994}) {
       ASSERT_TRUE(set_lidar_mount_keys(file, "tine", y, yaw, nullptr).ok()) << y << " " << yaw;
-      const LidarSection& l = lidar(load_config(file), "tine");
+      const Config config = load_config(file);  // lidar() returns into it: keep it alive
+      const LidarSection& l = lidar(config, "tine");
       EXPECT_NEAR(l.mount.y_m, y, 0.5e-6 + 1e-15);
       EXPECT_NEAR(l.mount.yaw_rad / kDeg, yaw, 0.5e-4 + 1e-12);
     }

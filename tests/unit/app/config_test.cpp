@@ -266,3 +266,53 @@ TEST(Config, ShippedFilesLoad) {
 
 }  // namespace
 }  // namespace forklift::app
+
+namespace forklift::app {
+namespace {
+
+TEST(Config, MissionAndMounts) {
+  const Config c = parse_config(R"([vehicle]
+can = "sim:truck"
+encoder_counts_per_m = 0
+use_gyro = false
+[lidar.tine]
+url = "sim:tine"
+mount_y_m = 0.27
+mount_yaw_deg = 0.3
+[lidar.left]
+url = "sim:left"
+[mission]
+controller = "mpc"
+approach_speed_mps = 0.4
+nominal_bed_height_m = 1.3
+)",
+                                "test.toml");
+  EXPECT_DOUBLE_EQ(c.vehicle.encoder_counts_per_m, 0.0);
+  EXPECT_FALSE(c.vehicle.use_gyro);
+  ASSERT_EQ(c.lidars.size(), 2U);
+  EXPECT_DOUBLE_EQ(c.lidars[0].mount.y_m, 0.27);
+  EXPECT_NEAR(c.lidars[0].mount.yaw_rad, 0.3 * M_PI / 180.0, 1e-15);
+  EXPECT_DOUBLE_EQ(c.lidars[0].mount.x_m, 1.10);  // the rest of the default mount
+  EXPECT_DOUBLE_EQ(c.lidars[1].mount.y_m, 0.70);
+  EXPECT_NEAR(c.lidars[1].mount.roll_rad, M_PI / 2.0, 1e-15);
+  EXPECT_EQ(c.mission.controller, "mpc");
+  EXPECT_DOUBLE_EQ(c.mission.approach_speed_mps, 0.4);
+  EXPECT_DOUBLE_EQ(c.mission.nominal_bed_height_m, 1.3);
+  EXPECT_DOUBLE_EQ(c.mission.insertion_speed_mps, 0.2);  // default
+}
+
+TEST(Config, MissionErrorsNameFileLineColumn) {
+  EXPECT_EQ(error_of("[vehicle]\ncan = \"sim:truck\"\n[mission]\ncontroller = \"pid\"\n"),
+            "test.toml:4:14: error: 'mission.controller' = \"pid\": expected \"steering-law\" or "
+            "\"mpc\"");
+  EXPECT_EQ(error_of("[vehicle]\ncan = \"sim:truck\"\n[mission]\ninsertion_speed_mps = 0\n"),
+            "test.toml:4:23: error: 'mission.insertion_speed_mps' must be > 0");
+  EXPECT_EQ(error_of("[vehicle]\ncan = \"sim:truck\"\nencoder_counts_per_m = -1\n"),
+            "test.toml:3:24: error: 'vehicle.encoder_counts_per_m' must be >= 0 (0: odometry "
+            "from the speed)");
+  EXPECT_EQ(error_of("[vehicle]\ncan = \"sim:truck\"\n[mission]\nspeed = 1\n"),
+            "test.toml:4:1: error: unknown key 'mission.speed'");
+}
+
+}  // namespace
+}  // namespace forklift::app
