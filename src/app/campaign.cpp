@@ -1,12 +1,11 @@
 #include "app/campaign.hpp"
 
-#include <nlohmann/json.hpp>
-
 #include <atomic>
 #include <chrono>
 #include <cmath>
 #include <memory>
 #include <mutex>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <thread>
 
@@ -27,9 +26,9 @@ namespace forklift::app {
 
 namespace {
 
-constexpr double kStepS = 0.005;    // the truck and the world: 200 Hz
-constexpr double kEngageS = 1.0;    // the supervisor's start-up and the enable edge
-constexpr double kSettleS = 0.5;    // after the mission ends, the truck stops
+constexpr double kStepS = 0.005;  // the truck and the world: 200 Hz
+constexpr double kEngageS = 1.0;  // the supervisor's start-up and the enable edge
+constexpr double kSettleS = 0.5;  // after the mission ends, the truck stops
 constexpr double kRadToDeg = 180.0 / M_PI;
 
 const char* pallet_type_name(const sim::Scenario& s) {
@@ -67,42 +66,74 @@ sim::SimTruckConfig truck_config(const sim::Scenario& s, std::uint64_t seed, boo
 mission::Directive directive(sim::MissionAction action, sim::Support support,
                              const std::array<double, 3>& voi) {
   mission::Directive d;
-  d.action = action == sim::MissionAction::kPlace ? mission::Action::kPlace
-                                                  : mission::Action::kPickup;
-  d.support = support == sim::Support::kTruck ? mission::Support::kTruck : mission::Support::kGround;
+  d.action =
+      action == sim::MissionAction::kPlace ? mission::Action::kPlace : mission::Action::kPickup;
+  d.support =
+      support == sim::Support::kTruck ? mission::Support::kTruck : mission::Support::kGround;
   d.voi = {voi[0], voi[1]};
   d.voi_radius_m = voi[2];
   return d;
 }
 
+// The truck bed's true edge line as the truck's odometry should see it: the edge relative to the
+// truck in truth, placed at the odometry pose (height, rho, yaw as in the bed filter's state).
+std::array<double, 3> bed_truth_in_odometry(const sim::TruckSpec& bed,
+                                            const sim::ForkliftState& truth,
+                                            const geometry::Pose2& odometry) {
+  const geometry::Pose2 edge = geometry::compose(
+      odometry,
+      geometry::relative({truth.x_m, truth.y_m, truth.yaw_rad}, {bed.x_m, bed.y_m, bed.yaw_rad}));
+  const double rho = std::cos(edge.yaw_rad) * edge.x_m + std::sin(edge.yaw_rad) * edge.y_m;
+  return {bed.bed_height_m, rho, edge.yaw_rad};
+}
+
+// The trace's first line: the trial's world after randomisation.
+nlohmann::json trace_header(const sim::Scenario& scenario) {
+  nlohmann::json h{{"voi", scenario.mission.voi}, {"place_voi", scenario.mission.place_voi}};
+  if (scenario.pallet) {
+    h["pallet"] = {scenario.pallet->x_m, scenario.pallet->y_m, scenario.pallet->yaw_rad};
+  }
+  if (scenario.truck) {
+    h["truck_bed"] = {scenario.truck->x_m, scenario.truck->y_m, scenario.truck->yaw_rad,
+                      scenario.truck->bed_height_m};
+  }
+  return {{"trial", h}};
+}
+
 // The trace's line for this instant.
 nlohmann::json trace_line(double t, const sim::ForkliftState& truth, const LoopStatus& s,
-                          const sim::PalletWorld& world) {
+                          const sim::PalletWorld& world, const sim::Scenario& scenario) {
   const mission::MissionStatus& m = s.mission;
-  return {{"t", t},
-          {"truth", {truth.x_m, truth.y_m, truth.yaw_rad, truth.speed_mps, truth.steering_angle_rad,
-                     truth.mast_height_m}},
-          {"odometry", {s.odometry.x_m, s.odometry.y_m, s.odometry.yaw_rad}},
-          {"state", mission::to_string(m.state)},
-          {"phase", mission::to_string(m.phase)},
-          {"failure", m.failure},
-          {"pallet_truth",
-           {world.pallet_pose().x_m, world.pallet_pose().y_m, world.pallet_pose().yaw_rad,
-            world.pallet_z_m()}},
-          {"pallet_estimate",
-           {m.pallet.x_m, m.pallet.y_m, m.pallet.yaw_rad, m.pallet_lateral_sigma_m,
-            m.pallet_yaw_sigma_rad}},
-          {"bed_estimate", {m.bed_height_m, m.bed_edge_m, m.bed_yaw_rad}},
-          {"cross_track_m", m.cross_track_m},
-          {"heading_error_rad", m.heading_error_rad},
-          {"tips_to_face_m", m.tips_to_face_m},
-          {"tine_target_m", m.tine_target_m},
-          {"setpoint", {s.setpoint.speed_mps, s.setpoint.steer_rad, s.setpoint.lift_mps}},
-          {"sent",
-           {s.sent.drive.speed_mps, s.sent.steering.angle_rad, s.sent.mast.lift_velocity_mps}},
-          {"safety", safety::to_string(s.safety_state)},
-          {"detections", {s.pallet_detections, s.bed_detections}},
-          {"pallet_updates", {m.pallet_accepted, m.pallet_rejected, m.pallet_reinitialised}}};
+  nlohmann::json line = {
+      {"t", t},
+      {"truth",
+       {truth.x_m, truth.y_m, truth.yaw_rad, truth.speed_mps, truth.steering_angle_rad,
+        truth.mast_height_m}},
+      {"odometry", {s.odometry.x_m, s.odometry.y_m, s.odometry.yaw_rad}},
+      {"state", mission::to_string(m.state)},
+      {"phase", mission::to_string(m.phase)},
+      {"failure", m.failure},
+      {"pallet_truth",
+       {world.pallet_pose().x_m, world.pallet_pose().y_m, world.pallet_pose().yaw_rad,
+        world.pallet_z_m()}},
+      {"pallet_estimate",
+       {m.pallet.x_m, m.pallet.y_m, m.pallet.yaw_rad, m.pallet_lateral_sigma_m,
+        m.pallet_yaw_sigma_rad}},
+      {"bed_estimate", {m.bed_height_m, m.bed_edge_m, m.bed_yaw_rad}},
+      {"cross_track_m", m.cross_track_m},
+      {"heading_error_rad", m.heading_error_rad},
+      {"tips_to_face_m", m.tips_to_face_m},
+      {"tine_target_m", m.tine_target_m},
+      {"setpoint", {s.setpoint.speed_mps, s.setpoint.steer_rad, s.setpoint.lift_mps}},
+      {"sent", {s.sent.drive.speed_mps, s.sent.steering.angle_rad, s.sent.mast.lift_velocity_mps}},
+      {"safety", safety::to_string(s.safety_state)},
+      {"detections", {s.pallet_detections, s.bed_detections}},
+      {"pallet_updates", {m.pallet_accepted, m.pallet_rejected, m.pallet_reinitialised}}};
+  if (scenario.truck) {
+    line["bed_truth_in_odometry"] = bed_truth_in_odometry(
+        *scenario.truck, truth, {s.odometry.x_m, s.odometry.y_m, s.odometry.yaw_rad});
+  }
+  return line;
 }
 
 }  // namespace
@@ -189,8 +220,9 @@ TrialRecord run_one(const sim::Scenario& scenario, int index, std::uint64_t seed
   rec.pallet_type = pallet_type_name(scenario);
   const sim::MissionAction action = scenario.mission.action;
   const bool place_only = action == sim::MissionAction::kPlace;
-  rec.action = place_only ? "place" : action == sim::MissionAction::kPickupPlace ? "pickup-place"
-                                                                                 : "pickup";
+  rec.action = place_only                                   ? "place"
+               : action == sim::MissionAction::kPickupPlace ? "pickup-place"
+                                                            : "pickup";
   const sim::Support support =
       place_only ? scenario.mission.place_on
                  : (scenario.pallet ? scenario.pallet->on : sim::Support::kGround);
@@ -227,8 +259,8 @@ TrialRecord run_one(const sim::Scenario& scenario, int index, std::uint64_t seed
   ControlLoop loop(link, params, log, &lidars, {}, &planner);
 
   const geometry::Pose2 pallet0 = world.initial_pallet_pose();
-  const geometry::Pose2 start = geometry::relative(
-      pallet0, {truck.state().x_m, truck.state().y_m, truck.state().yaw_rad});
+  const geometry::Pose2 start =
+      geometry::relative(pallet0, {truck.state().x_m, truck.state().y_m, truck.state().yaw_rad});
   rec.start_x_m = start.x_m;
   rec.start_y_m = start.y_m;
   rec.start_yaw_rad = start.yaw_rad;
@@ -270,7 +302,8 @@ TrialRecord run_one(const sim::Scenario& scenario, int index, std::uint64_t seed
       next_sample_s += options.trajectory_period_s;
     }
     if (options.trace != nullptr && t >= next_trace_s) {
-      *options.trace << trace_line(t, truck.state(), s, world).dump() << '\n';
+      if (step == 0) *options.trace << trace_header(scenario).dump() << '\n';
+      *options.trace << trace_line(t, truck.state(), s, world, scenario).dump() << '\n';
       next_trace_s += 0.1;
     }
     if (world.first_contact() || world.first_truck_contact()) break;
@@ -284,10 +317,9 @@ TrialRecord run_one(const sim::Scenario& scenario, int index, std::uint64_t seed
          m.state == mission::State::kAborted)) {
       missions_seen = m.missions;
       if (m.state == mission::State::kDone && !second_sent) {
-        (void)loop.push_mission(
-            {MissionCommand::Kind::kStart,
-             directive(sim::MissionAction::kPlace, scenario.mission.place_on,
-                       scenario.mission.place_voi)});
+        (void)loop.push_mission({MissionCommand::Kind::kStart,
+                                 directive(sim::MissionAction::kPlace, scenario.mission.place_on,
+                                           scenario.mission.place_voi)});
         second_sent = true;
       } else {
         ended_s = t;
@@ -327,9 +359,9 @@ TrialRecord run_one(const sim::Scenario& scenario, int index, std::uint64_t seed
       calibration->y_error_m = s.tine_mount.y_m - truth.translation().y();
     } else {
       calibration->failure = m.state == mission::State::kFailed ? m.failure
-                             : m.has_calibration             ? "calibration not observable"
-                             : world.first_contact()         ? "pallet contact"
-                                                             : "calibration did not finish";
+                             : m.has_calibration                ? "calibration not observable"
+                             : world.first_contact()            ? "pallet contact"
+                                                                : "calibration did not finish";
     }
     return rec;
   }
@@ -377,10 +409,10 @@ TrialRecord run_one(const sim::Scenario& scenario, int index, std::uint64_t seed
   } else if (action != sim::MissionAction::kPickup && !rec.place_inside_voi) {
     rec.failure_reason = "set down outside the volume of interest";
   }
-  rec.failure_state = rec.failure_reason.empty()
-                          ? ""
-                          : mission::to_string(m.state == mission::State::kFailed ? m.failed_in
-                                                                                   : m.state);
+  rec.failure_state =
+      rec.failure_reason.empty()
+          ? ""
+          : mission::to_string(m.state == mission::State::kFailed ? m.failed_in : m.state);
   rec.success = rec.failure_reason.empty();
   (void)kRadToDeg;
   return rec;

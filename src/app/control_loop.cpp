@@ -98,10 +98,13 @@ static_assert(static_cast<std::size_t>(safety::Reason::kShutdown) + 1 == kStoppi
 
 // One static text per mission state (mission::State order).
 constexpr std::array<const char*, 13> kMissionStateText = {
-    "mission: idle",        "mission: scanning", "mission: approaching", "mission: aligning",
-    "mission: inserting",   "mission: lifting",  "mission: backing out", "mission: placing",
-    "mission: lowering",    "mission: calibrating the tine LIDAR",       "mission: done",
-    "mission: failed",      "mission: aborted"};
+    "mission: idle",        "mission: scanning",
+    "mission: approaching", "mission: aligning",
+    "mission: inserting",   "mission: lifting",
+    "mission: backing out", "mission: placing",
+    "mission: lowering",    "mission: calibrating the tine LIDAR",
+    "mission: done",        "mission: failed",
+    "mission: aborted"};
 static_assert(static_cast<std::size_t>(mission::State::kAborted) + 1 == kMissionStateText.size());
 
 const char* reason_text(const std::array<const char*, 12>& table, safety::Reason reason) {
@@ -285,8 +288,12 @@ void ControlLoop::place_detections() {
           geometry::transform(at->vehicle, {ev.truck.right.point.x(), ev.truck.right.point.y()});
       b.has_left = ev.truck.left.ok;
       b.has_right = ev.truck.right.ok;
-      b.height_m = ev.truck.detected ? ev.truck.height_m
-                                     : (b.has_left ? ev.truck.left.height_m : ev.truck.right.height_m);
+      b.height_m = ev.truck.detected
+                       ? ev.truck.height_m
+                       : (b.has_left ? ev.truck.left.height_m : ev.truck.right.height_m);
+      b.range_m = ev.truck.detected
+                      ? 0.5 * (ev.truck.left.distance_m + ev.truck.right.distance_m)
+                      : (b.has_left ? ev.truck.left.distance_m : ev.truck.right.distance_m);
       ++bed_detections_;
     }
   }

@@ -16,8 +16,7 @@ double sq(double v) {
 void TruckBedFilter::initialise_from_voi(const geometry::Point2& voi, const geometry::Pose2& truck,
                                          const BedPriorConfig& prior) {
   const double yaw = std::atan2(voi.y_m - truck.y_m, voi.x_m - truck.x_m);
-  const double rho =
-      std::cos(yaw) * voi.x_m + std::sin(yaw) * voi.y_m - prior.edge_before_voi_m;
+  const double rho = std::cos(yaw) * voi.x_m + std::sin(yaw) * voi.y_m - prior.edge_before_voi_m;
   x_ << prior.nominal_height_m, rho, yaw;
   p_ = Eigen::Vector3d(sq(prior.sigma_height_m), sq(prior.sigma_edge_m), sq(prior.sigma_yaw_rad))
            .asDiagonal();
@@ -30,16 +29,18 @@ void TruckBedFilter::initialise(const BedMeasurement& m) {
   if (!m.has_left || !m.has_right) return;  // one point gives no heading to start from
   // The edge runs from the right point to the left one; the bed lies to its right-hand side.
   const double yaw = std::atan2(-(m.left.x_m - m.right.x_m), m.left.y_m - m.right.y_m);
-  x_ << m.height_m, std::cos(yaw) * 0.5 * (m.left.x_m + m.right.x_m) +
-                        std::sin(yaw) * 0.5 * (m.left.y_m + m.right.y_m),
+  x_ << m.height_m,
+      std::cos(yaw) * 0.5 * (m.left.x_m + m.right.x_m) +
+          std::sin(yaw) * 0.5 * (m.left.y_m + m.right.y_m),
       yaw;
-  p_ = Eigen::Vector3d(sq(config_.sigma_height_m), sq(config_.sigma_point_m),
-                       sq(2.0 * config_.sigma_point_m))
+  p_ = Eigen::Vector3d(sq(config_.sigma_height_m) + sq(config_.sigma_height_per_m * m.range_m),
+                       sq(config_.sigma_point_m), sq(2.0 * config_.sigma_point_m))
            .asDiagonal();
 }
 
 void TruckBedFilter::predict(double distance_driven_m) {
   if (!initialised_) return;
+  p_(0, 0) += sq(config_.height_drift_per_m) * std::abs(distance_driven_m);
   p_(1, 1) += sq(config_.drift_per_m) * std::abs(distance_driven_m);
 }
 
@@ -53,9 +54,20 @@ BedUpdate TruckBedFilter::update(const BedMeasurement& m) {
     // The two points' own heading: a pair that disagrees with the estimate by more than the
     // guard saw something else with one of its planes (a load, a wheel), whatever the gate says
     // while the prior is still loose.
+    // The guard holds for the first pair too: a plane that passes the bed's side meets its side
+    // edge obliquely, at the bed's height, and makes a pair turned by 0.4-0.9 rad. A bed really
+    // turned that far from the VOI's bearing is not found (a named failure, not a wrong line).
     const double yaw_m = std::atan2(-(m.left.x_m - m.right.x_m), m.left.y_m - m.right.y_m);
     if (std::abs(geometry::wrap_angle(yaw_m - x_(2))) > config_.max_pair_yaw_change_rad) {
       ++rejected_;
+      // A run of them, though, says the line is the wrong one (it came from such a pair): the
+      // latest pair, seen from where the wrong line led the truck, starts it again.
+      if (++rejections_in_a_row_ >= config_.reinit_after_rejections) {
+        initialise(m);
+        rejections_in_a_row_ = 0;
+        two_sided_ = 1;
+        return BedUpdate::kReinitialised;
+      }
       return BedUpdate::kRejected;
     }
     if (two_sided_ == 0) {
@@ -86,7 +98,7 @@ BedUpdate TruckBedFilter::update(const BedMeasurement& m) {
   // A side that did not see the bed: its row carries no information (a variance of 1e6 m^2).
   constexpr double kNoInformation = 1e6;
   const Eigen::Matrix3d r =
-      Eigen::Vector3d(sq(config_.sigma_height_m),
+      Eigen::Vector3d(sq(config_.sigma_height_m) + sq(config_.sigma_height_per_m * m.range_m),
                       m.has_left ? sq(config_.sigma_point_m) : kNoInformation,
                       m.has_right ? sq(config_.sigma_point_m) : kNoInformation)
           .asDiagonal();

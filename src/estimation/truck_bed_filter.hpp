@@ -19,26 +19,33 @@ using BedMatrix = Eigen::Matrix3d;
 struct BedPriorConfig {
   double nominal_height_m = 1.0;  // seed 000: h_prior = 1 m
   double sigma_height_m = 0.35;
-  double sigma_edge_m = 1.0;        // where along the line of sight the edge is
+  double sigma_edge_m = 1.0;  // where along the line of sight the edge is
   double sigma_yaw_rad = 0.35;
-  double edge_before_voi_m = 0.5;   // the edge is expected this far before the VOI's centre
+  double edge_before_voi_m = 0.5;  // the edge is expected this far before the VOI's centre
 };
 
 struct BedMeasurement {
   double stamp_s = 0.0;
-  geometry::Point2 left;   // the edge points the two scans found, site frame
+  geometry::Point2 left;  // the edge points the two scans found, site frame
   geometry::Point2 right;
-  double height_m = 0.0;   // mean of the two
+  double height_m = 0.0;  // mean of the two
+  double range_m = 0.0;   // how far ahead of the planes the edge was (mean of the two)
   // One side may miss the bed (a place near the bed's side): its point then tells nothing.
   bool has_left = true;
   bool has_right = true;
 };
 
 struct TruckBedFilterConfig {
-  double sigma_point_m = 0.01;   // an edge point along the bed's normal
+  double sigma_point_m = 0.01;  // an edge point along the bed's normal
   double sigma_height_m = 0.01;
-  double drift_per_m = 0.04;     // odometry drift moves the edge estimate (per metre driven: slip)
-  double gate_chi2 = 11.34;      // chi-square, 3 degrees of freedom, 99 %
+  // A vertical plane's pitch error (0.3 deg: the mounts are not calibrated) moves the height it
+  // sees by range x angle, the same in every scan: far heights are worth less than near ones...
+  double sigma_height_per_m = 0.005;
+  // ... and the estimate forgets what it saw from afar as the truck drives closer (a random walk
+  // per metre driven), so the set-down height comes from the last metres.
+  double height_drift_per_m = 0.005;
+  double drift_per_m = 0.04;  // odometry drift moves the edge estimate (per metre driven: slip)
+  double gate_chi2 = 11.34;   // chi-square, 3 degrees of freedom, 99 %
   std::uint32_t reinit_after_rejections = 15;
   std::uint32_t two_sided_before_one_sided = 5;  // accepted two-sided updates first
   double max_pair_yaw_change_rad = 0.3;  // a pair's own heading this far off the estimate: not it
@@ -66,6 +73,7 @@ class TruckBedFilter {
   void predict(double distance_driven_m);
   BedUpdate update(const BedMeasurement& m);
 
+  [[nodiscard]] const TruckBedFilterConfig& config() const { return config_; }
   [[nodiscard]] bool initialised() const { return initialised_; }
   [[nodiscard]] bool detected() const { return accepted_ > 0; }
   [[nodiscard]] const BedVector& state() const { return x_; }
@@ -76,6 +84,8 @@ class TruckBedFilter {
   [[nodiscard]] geometry::Pose2 edge_at(const geometry::Point2& p) const;
   // Signed distance of `p` beyond the edge (positive = over the bed).
   [[nodiscard]] double depth_of(const geometry::Point2& p) const;
+  // Whether a two-sided pair has fixed the edge line (before it, the heading is the prior's).
+  [[nodiscard]] bool line_fixed() const { return two_sided_ > 0; }
   [[nodiscard]] std::uint64_t accepted() const { return accepted_; }
   [[nodiscard]] std::uint64_t rejected() const { return rejected_; }
   [[nodiscard]] double last_mahalanobis2() const { return last_d2_; }

@@ -217,11 +217,10 @@ double Mission::follow_line(const MissionInputs& in, const control::ReferenceLin
 
 bool Mission::to_voi(const MissionInputs& in, double stop_at_m, MissionOutputs& out) {
   const geometry::Point2 voi = status_.directive.voi;
-  const double left =
-      std::hypot(voi.x_m - in.vehicle.x_m, voi.y_m - in.vehicle.y_m) - stop_at_m;
-  const double v = std::min(config_.approach_speed_mps,
-                            stopping_speed(left, config_.stop_decel_mps2, 0.05,
-                                           config_.stop_tolerance_m));
+  const double left = std::hypot(voi.x_m - in.vehicle.x_m, voi.y_m - in.vehicle.y_m) - stop_at_m;
+  const double v =
+      std::min(config_.approach_speed_mps,
+               stopping_speed(left, config_.stop_decel_mps2, 0.05, config_.stop_tolerance_m));
   if (v == 0.0) {
     stand(out);
     return in.standing;
@@ -269,7 +268,8 @@ void Mission::update_estimates(const MissionInputs& in) {
     travelled_m_ +=
         std::hypot(in.vehicle.x_m - last_vehicle_.x_m, in.vehicle.y_m - last_vehicle_.y_m);
     pallet_.predict(last_vehicle_, in.vehicle, dt);
-    bed_.predict(std::hypot(in.vehicle.x_m - last_vehicle_.x_m, in.vehicle.y_m - last_vehicle_.y_m));
+    bed_.predict(
+        std::hypot(in.vehicle.x_m - last_vehicle_.x_m, in.vehicle.y_m - last_vehicle_.y_m));
   }
   const bool tracking = status_.directive.action != Action::kPlace &&
                         (status_.state == State::kApproach || status_.state == State::kAlign ||
@@ -277,8 +277,8 @@ void Mission::update_estimates(const MissionInputs& in) {
   const bool collecting = status_.state == State::kCalibrate && status_.phase == Phase::kScript;
   for (const PalletObservation& o : in.pallets) {
     if (!o.site.detected) continue;
-    if (status_.state == State::kScan || (status_.state == State::kAlign &&
-                                          status_.phase == Phase::kFineSweep)) {
+    if (status_.state == State::kScan ||
+        (status_.state == State::kAlign && status_.phase == Phase::kFineSweep)) {
       (void)batch_.add(o.z_m, o.site);
     }
     if (collecting && observation_count_ < kMaxCalibrationObservations) {
@@ -293,7 +293,8 @@ void Mission::update_estimates(const MissionInputs& in) {
       m.right_center_m = o.site.right.center_m;
       m.range_m = o.range_m;
       const estimation::PalletUpdate u = pallet_.update(m);
-      if (u == estimation::PalletUpdate::kAccepted || u == estimation::PalletUpdate::kReinitialised) {
+      if (u == estimation::PalletUpdate::kAccepted ||
+          u == estimation::PalletUpdate::kReinitialised) {
         last_pallet_seen_s_ = in.now_s;
       }
     }
@@ -318,6 +319,9 @@ MissionOutputs Mission::step(const MissionInputs& in) {
     pallet_.reset();
     bed_.reset();
     status_.align_attempts = 0;
+    status_.bed_restarts = 0;
+    bed_accepted_seen_ = 0;
+    last_bed_accept_s_ = in.now_s;
     status_.manoeuvre_cusps = 0;
     status_.plans = 0;
     status_.pallet_type = "";
@@ -395,9 +399,9 @@ MissionOutputs Mission::step(const MissionInputs& in) {
   p.vehicle = in.vehicle;
   p.mast = in.mast;
   const bool pickup = status_.directive.action != Action::kPlace;  // a calibration too
-  const bool close = pallet_.initialised() &&
-                     tips_to_face(in.vehicle) + config_.tine_lidar_behind_tips_m <
-                         config_.min_detection_range_m;
+  const bool close =
+      pallet_.initialised() &&
+      tips_to_face(in.vehicle) + config_.tine_lidar_behind_tips_m < config_.min_detection_range_m;
   p.pallet = out.active && pickup && !close &&
              (status_.state == State::kScan || status_.state == State::kApproach ||
               status_.state == State::kAlign || status_.state == State::kInsert ||
@@ -422,12 +426,22 @@ MissionOutputs Mission::step(const MissionInputs& in) {
     const double h_window = std::max(0.08, 3.0 * std::sqrt(c(0, 0)));
     p.bed_prior.height_min_m = bed_.height_m() - h_window;
     p.bed_prior.height_max_m = bed_.height_m() + h_window;
-    const double edge = -bed_.depth_of({in.vehicle.x_m, in.vehicle.y_m});
-    const double d_window = std::max(0.3, 3.0 * std::sqrt(c(1, 1)));
+    // The detector measures the edge where it crosses the truck's own axis (the midpoint of the
+    // two planes' points), not square to the edge: the same here.
+    const double facing = std::cos(bed_.yaw_rad() - in.vehicle.yaw_rad);
+    const double edge = -bed_.depth_of({in.vehicle.x_m, in.vehicle.y_m}) / std::max(facing, 0.2);
+    // Until a pair has fixed the line, the edge distance along the truck's view depends on the
+    // prior's loose heading (and one-sided points have narrowed only its distance): the prior's
+    // own window then.
+    double d_window = std::max(0.3, 3.0 * std::sqrt(c(1, 1)));
+    if (!bed_.line_fixed()) d_window = std::max(d_window, 3.0 * config_.bed_prior.sigma_edge_m);
     p.bed_prior.distance_min_m = std::max(0.05, edge - d_window);
     p.bed_prior.distance_max_m = edge + d_window;
     p.bed_prior.yaw_rad = geometry::wrap_angle(bed_.yaw_rad() - in.vehicle.yaw_rad);
-    p.bed_prior.yaw_tolerance_rad = std::clamp(3.0 * std::sqrt(c(2, 2)), 0.1, 0.35);
+    // Never narrower than the filter's own pair guard: the filter must see the pairs that tell it
+    // its line is the wrong one.
+    p.bed_prior.yaw_tolerance_rad =
+        std::max(3.0 * std::sqrt(c(2, 2)), bed_.config().max_pair_yaw_change_rad);
   }
 
   // Status.
@@ -464,9 +478,8 @@ MissionOutputs Mission::step(const MissionInputs& in) {
 void Mission::step_scan(const MissionInputs& in, MissionOutputs& out) {
   const MissionConfig& c = config_;
   if (state_age(in.now_s) > c.scan_timeout_s) {
-    fail(status_.directive.support == Support::kTruck && !bed_.detected()
-             ? "truck bed not detected"
-             : "scan timeout",
+    fail(status_.directive.support == Support::kTruck && !bed_.detected() ? "truck bed not detected"
+                                                                          : "scan timeout",
          in.now_s);
     return;
   }
@@ -482,13 +495,14 @@ void Mission::step_scan(const MissionInputs& in, MissionOutputs& out) {
           enter(State::kApproach, in.now_s, Phase::kToVoi);
           return;
         }
-        status_.phase = status_.directive.support == Support::kTruck ? Phase::kBedSearch
-                                                                      : Phase::kMastToStart;
+        status_.phase =
+            status_.directive.support == Support::kTruck ? Phase::kBedSearch : Phase::kMastToStart;
         phase_since_s_ = in.now_s;
       }
       break;
     case Phase::kBedSearch:
       // The vertical LIDARs find the bed; the tines wait low. Not seen: nearer, facing the VOI.
+      restart_bed_if_stuck(in);
       if (bed_.accepted() >= 10 && std::sqrt(bed_.covariance()(0, 0)) < 0.01) {
         status_.phase = Phase::kMastToStart;
         phase_since_s_ = in.now_s;
@@ -501,8 +515,8 @@ void Mission::step_scan(const MissionInputs& in, MissionOutputs& out) {
       break;
     case Phase::kMastToStart: {
       const double support = support_height();
-      sweep_from_m_ = std::max(support - c.sweep_below_m + c.scan_plane_below_tine_top_m,
-                               c.tine_thickness_m);
+      sweep_from_m_ =
+          std::max(support - c.sweep_below_m + c.scan_plane_below_tine_top_m, c.tine_thickness_m);
       sweep_to_m_ = support + c.sweep_above_m + c.scan_plane_below_tine_top_m;
       if (std::abs(mast_to(in, sweep_from_m_, out)) <= c.mast_tolerance_m) {
         batch_.clear();
@@ -540,8 +554,7 @@ void Mission::step_scan(const MissionInputs& in, MissionOutputs& out) {
         }
         // The face at right angles that the sensor can see: its direction into the pallet points
         // away from the truck.
-        const double bearing =
-            std::atan2(r.mean.y_m - in.vehicle.y_m, r.mean.x_m - in.vehicle.x_m);
+        const double bearing = std::atan2(r.mean.y_m - in.vehicle.y_m, r.mean.x_m - in.vehicle.x_m);
         const double a = geometry::wrap_angle(r.mean.yaw_rad + 0.5 * M_PI);
         want_yaw_rad_ = std::cos(a - bearing) > 0.0 ? a : geometry::wrap_angle(a + M_PI);
         want_yaw_ = true;
@@ -583,8 +596,7 @@ void Mission::step_scan(const MissionInputs& in, MissionOutputs& out) {
       request_plan(in, target_line(),
                    -(stop_gap + c.tine_length_m + c.heel_offset_m + c.manoeuvre_extra_m), out);
       // A start already near: the law must be on the line by the stop, a metre before it.
-      out.plan_request.converged_by_along_m =
-          -(stop_gap + 1.0 + c.tine_length_m + c.heel_offset_m);
+      out.plan_request.converged_by_along_m = -(stop_gap + 1.0 + c.tine_length_m + c.heel_offset_m);
       break;
     }
     default:
@@ -649,9 +661,8 @@ void Mission::step_approach(const MissionInputs& in, MissionOutputs& out) {
       const double d = tips_to_face(in.vehicle);
       double v = c.approach_speed_mps;
       if (d < c.slow_down_from_m) {
-        const double t = std::clamp((d - c.insertion_speed_at_m) /
-                                        (c.slow_down_from_m - c.insertion_speed_at_m),
-                                    0.0, 1.0);
+        const double t = std::clamp(
+            (d - c.insertion_speed_at_m) / (c.slow_down_from_m - c.insertion_speed_at_m), 0.0, 1.0);
         v = c.insertion_speed_mps + t * (c.approach_speed_mps - c.insertion_speed_mps);
       }
       const bool calibrating = status_.directive.action == Action::kCalibrate;
@@ -687,9 +698,8 @@ void Mission::step_approach(const MissionInputs& in, MissionOutputs& out) {
         return;
       }
       out.setpoint.motion = true;
-      out.setpoint.speed_mps =
-          -std::min(c.back_out_speed_mps,
-                    stopping_speed(back, c.stop_decel_mps2, 0.03, c.stop_tolerance_m));
+      out.setpoint.speed_mps = -std::min(
+          c.back_out_speed_mps, stopping_speed(back, c.stop_decel_mps2, 0.03, c.stop_tolerance_m));
       out.setpoint.steer_rad = 0.0;
       steer_cmd_ = 0.0;
       break;
@@ -712,8 +722,8 @@ void Mission::step_align(const MissionInputs& in, MissionOutputs& out) {
         // The whole slot band again, from close by.
         const double support = support_height();
         batch_.clear();
-        sweep_from_m_ = std::max(support - c.sweep_below_m + c.scan_plane_below_tine_top_m,
-                                 c.tine_thickness_m);
+        sweep_from_m_ =
+            std::max(support - c.sweep_below_m + c.scan_plane_below_tine_top_m, c.tine_thickness_m);
         sweep_to_m_ = support + c.sweep_above_m + c.scan_plane_below_tine_top_m;
         status_.phase = Phase::kMastToStart;
         phase_since_s_ = in.now_s;
@@ -761,8 +771,8 @@ void Mission::step_align(const MissionInputs& in, MissionOutputs& out) {
         const double n_dir = std::cos(bed_.yaw_rad() - o.yaw_rad);
         if (std::abs(n_dir) > 0.1) {
           const double edge_along = -bed_.depth_of({o.x_m, o.y_m}) / n_dir;
-          insertion_limit_m_ = std::min(insertion_limit_m_,
-                                        edge_along - c.bed_edge_clearance_m + c.tine_length_m);
+          insertion_limit_m_ =
+              std::min(insertion_limit_m_, edge_along - c.bed_edge_clearance_m + c.tine_length_m);
         }
       }
       if (insertion_limit_m_ < c.min_insertion_share * pallet_depth_m_) {
@@ -797,9 +807,9 @@ void Mission::step_insert(const MissionInputs& in, MissionOutputs& out) {
   }
   (void)mast_to(in, tine_target_m_, out);
   const double past = -tips_to_face(in.vehicle);  // tips past the face
-  const double v = std::min(c.insertion_speed_mps,
-                            stopping_speed(insertion_limit_m_ - past, c.stop_decel_mps2, 0.02,
-                                           c.stop_tolerance_m));
+  const double v = std::min(
+      c.insertion_speed_mps,
+      stopping_speed(insertion_limit_m_ - past, c.stop_decel_mps2, 0.02, c.stop_tolerance_m));
   if (v == 0.0) {
     stand(out);
     if (in.standing) {
@@ -888,8 +898,7 @@ void Mission::step_lower(const MissionInputs& in, MissionOutputs& out) {
     return;
   }
   // Setting down: the tines back to where they were in the slot when it was picked.
-  const double target =
-      support_height() + carried_slot_centre_m_ + 0.5 * c.tine_thickness_m;
+  const double target = support_height() + carried_slot_centre_m_ + 0.5 * c.tine_thickness_m;
   if (std::abs(mast_to(in, target, out)) <= c.mast_tolerance_m) {
     status_.carrying = false;
     back_out_from_along_m_ = tips_to_face(in.vehicle);
@@ -929,7 +938,16 @@ void Mission::step_place(const MissionInputs& in, MissionOutputs& out) {
         phase_since_s_ = in.now_s;
         break;
       }
-      if (bed_.accepted() < 10 || std::sqrt(bed_.covariance()(1, 1)) > 0.02) break;
+      restart_bed_if_stuck(in);
+      // The line fixed by both planes, its distance and heading known: then the place is planned.
+      if (!bed_.line_fixed() || bed_.accepted() < 10 || std::sqrt(bed_.covariance()(1, 1)) > 0.02 ||
+          std::sqrt(bed_.covariance()(2, 2)) > c.bed_max_yaw_sigma_rad) {
+        // Faced from nearby and still not found: standing longer shows nothing new.
+        if (approached_voi_ && in.now_s - phase_since_s_ > c.bed_search_timeout_s) {
+          fail("truck bed not detected", in.now_s);
+        }
+        break;
+      }
       // Square to the bed edge, as near the VOI's centre as the carriage may go: its heel stops
       // before the edge, so the pallet's near face is at the edge.
       const geometry::Pose2 edge = bed_.edge_at(status_.directive.voi);
@@ -1003,12 +1021,13 @@ void Mission::step_place(const MissionInputs& in, MissionOutputs& out) {
     case Phase::kLaw: {
       // The heel along the place line; for a bed, stop before the pallet reaches the edge and
       // lift it over.
+      if (truck) keep_place_target_at_bed_edge();
       const double heel_along =
           geometry::inverse_transform(place_line_.origin, {in.vehicle.x_m, in.vehicle.y_m}).x_m;
       const double stop_at = truck ? -(pallet_centre + 0.5 * carried_depth_m_ + 0.4) : 0.0;
-      const double v = std::min(truck ? c.approach_speed_mps : c.travel_speed_mps,
-                                stopping_speed(stop_at - heel_along, c.stop_decel_mps2, 0.03,
-                                               c.stop_tolerance_m));
+      const double v = std::min(
+          truck ? c.approach_speed_mps : c.travel_speed_mps,
+          stopping_speed(stop_at - heel_along, c.stop_decel_mps2, 0.03, c.stop_tolerance_m));
       if (v == 0.0) {
         stand(out);
         if (in.standing) {
@@ -1036,11 +1055,12 @@ void Mission::step_place(const MissionInputs& in, MissionOutputs& out) {
     }
     case Phase::kDriveIn: {
       out.setpoint.mode = control::JogMode::kInsertion;
+      keep_place_target_at_bed_edge();
       const double heel_along =
           geometry::inverse_transform(place_line_.origin, {in.vehicle.x_m, in.vehicle.y_m}).x_m;
-      const double v = std::min(c.insertion_speed_mps,
-                                stopping_speed(-heel_along, c.stop_decel_mps2, 0.02,
-                                               c.stop_tolerance_m));
+      const double v =
+          std::min(c.insertion_speed_mps,
+                   stopping_speed(-heel_along, c.stop_decel_mps2, 0.02, c.stop_tolerance_m));
       if (v == 0.0) {
         stand(out);
         if (in.standing) enter(State::kLower, in.now_s);
@@ -1052,6 +1072,37 @@ void Mission::step_place(const MissionInputs& in, MissionOutputs& out) {
     default:
       break;
   }
+}
+
+// A wrong first pair (one plane on a wheel, the other on the bed) fixes a wrong line, and the
+// windows built from it then keep the real bed out of the detector, so the filter would never
+// see what it needs to restart. Standing, with nothing accepted for bed_restart_s, it starts
+// again from the VOI's prior.
+void Mission::restart_bed_if_stuck(const MissionInputs& in) {
+  if (bed_.accepted() != bed_accepted_seen_ || !in.standing) {
+    bed_accepted_seen_ = bed_.accepted();
+    last_bed_accept_s_ = in.now_s;
+    return;
+  }
+  if (in.now_s - last_bed_accept_s_ <= config_.bed_restart_s) return;
+  bed_.initialise_from_voi(status_.directive.voi, in.vehicle, config_.bed_prior);
+  bed_accepted_seen_ = bed_.accepted();
+  last_bed_accept_s_ = in.now_s;
+  ++status_.bed_restarts;
+}
+
+// The bed estimate moves in the odometry frame while the truck drives (slip makes the odometry
+// overestimate the distance, so the edge recedes by a few percent of the distance driven): the
+// heel's target follows it along the place line, so it stops before the edge the filter sees
+// now, not where the edge was believed to be when the place was planned.
+void Mission::keep_place_target_at_bed_edge() {
+  const geometry::Pose2& origin = place_line_.origin;
+  const double cos_to_edge = std::cos(origin.yaw_rad - bed_.yaw_rad());
+  if (cos_to_edge < 0.5) return;  // not facing the bed: the mission fails elsewhere
+  const double shift =
+      (-config_.bed_edge_clearance_m - bed_.depth_of({origin.x_m, origin.y_m})) / cos_to_edge;
+  place_line_.origin = geometry::ahead(origin, shift);
+  status_.set_down_target = geometry::ahead(place_line_.origin, carried_face_offset_m_);
 }
 
 // ---- Calibration --------------------------------------------------------------------------

@@ -81,8 +81,8 @@ const char* to_string(Phase phase);
 enum class Controller : std::uint8_t { kSteeringLaw, kMpc };
 
 struct PalletDepth {
-  const char* type;  // the classifier's type name
-  double depth_m;    // along the tines
+  const char* type;      // the classifier's type name
+  double depth_m;        // along the tines
   double deck_bottom_m;  // underside of the deck over the slots, above the support
 };
 
@@ -117,7 +117,7 @@ struct MissionConfig {
   double slow_down_from_m = 2.8;  // tips this far from the face: start slowing
   double insertion_speed_at_m = 1.8;
   double back_out_speed_mps = 0.2;  // with the load raised (the supervisor's creep); else approach
-  double stop_decel_mps2 = 0.3;   // profile to a stop point
+  double stop_decel_mps2 = 0.3;     // profile to a stop point
   double stop_tolerance_m = 0.01;
 
   // Active scanning (seed 000, Fig. 6): the scan plane swept from below the support to above
@@ -131,8 +131,11 @@ struct MissionConfig {
   double max_lift_mps = 0.3;
   double voi_scan_range_m = 7.0;   // a VOI farther than this: drive nearer before scanning
   double voi_approach_to_m = 5.0;  // ... to this distance
-  double bed_search_s = 3.0;
-  double rescan_from_m = 3.5;  // a scan that finds nothing is repeated this near the VOI  // the bed not seen standing this long: drive nearer, facing the VOI
+  double bed_search_s = 3.0;  // the bed not seen standing this long: drive nearer, facing the VOI
+  double bed_search_timeout_s = 15.0;   // place: faced from nearby, the bed not found by then
+  double bed_max_yaw_sigma_rad = 0.02;  // place: the bed's heading known this well first
+  double bed_restart_s = 2.0;       // standing, nothing accepted this long: the bed filter restarts
+  double rescan_from_m = 3.5;       // a scan that finds nothing is repeated this near the VOI
   double track_voi_radius_m = 0.8;  // once the filter has the pallet: VOI around its estimate
   // The tine LIDAR closer than this to the face sees the blocks' sides and the slots' insides, not
   // the face: detection stops there and the estimate is held for the last centimetres.
@@ -152,10 +155,10 @@ struct MissionConfig {
   double align_sigma_m = 0.006;  // the filter's lateral 1-sigma must be below this
   int align_retries = 2;
   double retreat_m = 1.5;
-  double slot_margin_m = 0.03;  // kept between a tine and a block while inserting
-  double heel_clearance_m = 0.04;  // heel to face when fully in
+  double slot_margin_m = 0.03;         // kept between a tine and a block while inserting
+  double heel_clearance_m = 0.04;      // heel to face when fully in
   double bed_edge_clearance_m = 0.02;  // heel to the bed edge, at most
-  double min_insertion_share = 0.6;  // of the pallet depth, or the lift would tip it
+  double min_insertion_share = 0.6;    // of the pallet depth, or the lift would tip it
 
   // Calibration (forkliftctl calibrate tine-lidar): the law brings the tips calib_far_m from the
   // face; there the truck turns on short arcs each way, drives straight to calib_near_m, turns
@@ -216,14 +219,14 @@ struct MissionInputs {
   double speed_mps = 0.0;
   double steer_rad = 0.0;
   bool standing = false;
-  geometry::MastState mast;  // measured
+  geometry::MastState mast;    // measured
   bool safety_normal = false;  // the supervisor follows requests this tick
   double load_kg = -1.0;       // from the mast sensor; < 0: not fitted
   std::span<const PalletObservation> pallets;
   std::span<const estimation::BedMeasurement> beds;
-  const control::ApproachPlan* plan = nullptr;  // a plan that arrived this tick
+  const control::ApproachPlan* plan = nullptr;                // a plan that arrived this tick
   const estimation::MountCalibration* calibration = nullptr;  // a fit that arrived this tick
-  const char* calibration_error = nullptr;                   // ... or why it failed
+  const char* calibration_error = nullptr;                    // ... or why it failed
 };
 
 struct MissionOutputs {
@@ -248,7 +251,7 @@ struct MissionStatus {
   Directive directive;
   std::uint32_t missions = 0;
   bool pallet_estimate = false;
-  geometry::Pose2 pallet;           // face centre, site frame
+  geometry::Pose2 pallet;  // face centre, site frame
   geometry::Pose2 slot_line;
   double pallet_lateral_sigma_m = 0.0;
   double pallet_yaw_sigma_rad = 0.0;
@@ -261,6 +264,7 @@ struct MissionStatus {
   double bed_edge_m = 0.0;  // rho
   double bed_height_sigma_m = 0.0;
   std::uint64_t bed_accepted = 0;
+  std::uint32_t bed_restarts = 0;  // the bed filter started again from the VOI (stuck)
   std::uint64_t bed_rejected = 0;
   double tine_target_m = 0.0;  // tine top height the mission set
   double cross_track_m = 0.0;  // of the controlled point to the target line
@@ -270,7 +274,7 @@ struct MissionStatus {
   int align_attempts = 0;
   std::uint32_t plans = 0;
   int manoeuvre_cusps = 0;
-  bool carrying = false;  // a pickup ended with the pallet on the tines
+  bool carrying = false;            // a pickup ended with the pallet on the tines
   geometry::Pose2 set_down_target;  // place: where the pallet's face centre was aimed
   const char* pallet_type = "";
   double batch_slot_bottom_m = 0.0;
@@ -368,20 +372,24 @@ class Mission {
   double carried_depth_m_ = 0.8;
   double carried_deck_bottom_m_ = 0.122;
   double carried_slot_centre_m_ = 0.072;  // the tine's centre height above the support when picked
+  std::uint64_t bed_accepted_seen_ = 0;   // restart_bed_if_stuck's view of the filter
+  double last_bed_accept_s_ = 0.0;
   control::ReferenceLine place_line_{};  // place: the line the heel follows to the target
-  double place_target_along_m_ = 0.0;  // heel's target along place_line_
   double steer_cmd_ = 0.0;
   // Calibration: the script's step, where it started (odometry distance), the observations.
+  void keep_place_target_at_bed_edge();
+  void restart_bed_if_stuck(const MissionInputs& in);
   void step_calibrate(const MissionInputs& in, MissionOutputs& out);
   static constexpr std::size_t kMaxCalibrationObservations = 2048;
-  std::unique_ptr<std::array<estimation::MountObservation, kMaxCalibrationObservations>> observations_;
+  std::unique_ptr<std::array<estimation::MountObservation, kMaxCalibrationObservations>>
+      observations_;
   std::size_t observation_count_ = 0;
   int script_step_ = 0;
   geometry::Pose2 step_start_{};
   double travelled_m_ = 0.0;  // path length driven (from the odometry poses)
   double travelled_at_step_m_ = 0.0;
   control::ReferenceLine voi_line_{};
-  bool approached_voi_ = false;  // drove nearer the VOI once already
+  bool approached_voi_ = false;    // drove nearer the VOI once already
   bool rescanned_nearer_ = false;  // the scan found nothing and was repeated nearer
   double to_voi_stop_m_ = 5.0;
   bool want_yaw_ = false;  // the scan looks for a face of this orientation

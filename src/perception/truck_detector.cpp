@@ -42,6 +42,13 @@ TruckSide TruckDetector::detect_side(const hokuyo::Scan& scan, const VerticalLid
     side.reason = "too few points above the ground";
     return side;
   }
+  // Returns nearer than min_forward_m were dropped, so a bed whose nearest returns begin at that
+  // cut may reach nearer still: over the edge, the deck runs into the cut and DISTFIND would call
+  // the cut the edge. Only an edge clear of the cut by the band is an edge.
+  if (*d < config_.min_forward_m + config_.band_m) {
+    side.reason = "bed edge too near the sensor";
+    return side;
+  }
   // X2: the band [d, d + epsilon], searched downwards from search_height_m above the ground.
   std::size_t k = 0;
   for (const Vec2& p : x1) {
@@ -161,7 +168,10 @@ TruckDetection TruckDetector::detect(const hokuyo::Scan& left, const hokuyo::Sca
     t.reason = "right scan: no bed edge";
     return t;
   }
-  if (std::abs(t.left.height_m - t.right.height_m) > config_.max_height_difference_m) {
+  const double allowed =
+      config_.max_height_difference_m +
+      config_.max_height_difference_per_m * 0.5 * (t.left.distance_m + t.right.distance_m);
+  if (std::abs(t.left.height_m - t.right.height_m) > allowed) {
     t.reason = "left and right bed heights differ";
     return t;
   }

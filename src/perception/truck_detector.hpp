@@ -44,7 +44,11 @@ struct TruckDetectorConfig {
   double band_m = 0.10;          // epsilon: narrower than a pallet set 0.2 m back on the bed
   double search_height_m = 5.0;  // the band is searched downwards from this height
   std::size_t min_points = 3;
-  double max_height_difference_m = 0.06;  // left vs right
+  // Left vs right. Each plane's own pitch error (a mount is good to a few tenths of a degree, and
+  // the vertical LIDARs are not calibrated) moves its height by range x angle: the allowed
+  // difference grows with the distance, 1 cm per metre (0.57 deg between the two planes).
+  double max_height_difference_m = 0.06;
+  double max_height_difference_per_m = 0.01;
   // Beyond the paper: the bed distance refined as the median of the face returns, and, when the
   // sensor sits below the bed top, the height taken from the bracket of rays around the edge: the
   // highest ray that hit the vertical face and the next ray up, which went over the edge. The

@@ -63,6 +63,29 @@ TEST(TruckDetector, MeasuresHeightDistanceAndHeadingWithoutNoise) {
   }
 }
 
+TEST(TruckDetector, AnEdgeAtTheNearCutIsNotAnEdge) {
+  // The carriage raised over the bed (a place): the deck runs under the sensor into the
+  // min_forward cut. Its nearest returns are not the edge, which is behind the cut.
+  std::mt19937_64 rng(3);
+  const double z_s = 1.9;
+  TruckDetector det(config_at(z_s));
+  for (const double edge : {0.1, 0.2, 0.25}) {
+    const Truck t{1.25, edge, 0.0};
+    const auto l = vertical_scan(t, det.config().left.y_m, z_s, {0.0, 0.0, false}, rng);
+    const auto r = vertical_scan(t, det.config().right.y_m, z_s, {0.0, 0.0, false}, rng);
+    const auto d = det.detect(*l, *r);
+    EXPECT_FALSE(d.detected) << edge << " m: " << d.x_m;
+    EXPECT_STREQ(d.left.reason, "bed edge too near the sensor") << edge;
+  }
+  // Just clear of the cut it is measured again.
+  const Truck t{1.25, 0.6, 0.0};
+  const auto l = vertical_scan(t, det.config().left.y_m, z_s, {0.0, 0.0, false}, rng);
+  const auto r = vertical_scan(t, det.config().right.y_m, z_s, {0.0, 0.0, false}, rng);
+  const auto d = det.detect(*l, *r);
+  ASSERT_TRUE(d.detected) << d.reason << " / " << d.left.reason << " " << d.left.distance_m;
+  EXPECT_NEAR(d.x_m, 0.6, 0.01);
+}
+
 TEST(TruckDetector, EdgeBracketHeightIsTheMidpointAtTheFace) {
   // Sensor 1.0 m high, face 4.0 m ahead; the rays meet the face 0.25 m and 0.27 m above the
   // sensor, so the edge is estimated at 1.0 + 0.26 m.
