@@ -17,8 +17,6 @@ namespace forklift::app {
 
 namespace {
 
-constexpr std::size_t kMaxLine = 64 * 1024;  // a longer request is refused, not buffered forever
-
 std::runtime_error sys_error(const std::string& what) {
   return std::runtime_error(what + ": " + std::strerror(errno));
 }
@@ -50,15 +48,26 @@ bool write_all(int fd, const std::string& text) {
   return true;
 }
 
-struct Client {
-  int fd;
-  std::string buffer;
-};
+// The reply as one line. A handler's strings may echo a request's bytes, which need not be UTF-8:
+// invalid sequences are replaced, never thrown.
+std::string reply_line(const nlohmann::json& reply) {
+  return reply.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace) + "\n";
+}
 
 }  // namespace
 
-CommandServer::CommandServer(std::string path, std::uint32_t mode, Handler handler)
-    : path_(std::move(path)), handler_(std::move(handler)) {
+// One connection. Replies queue in `out` and are sent as the peer reads them: a peer that stops
+// reading never blocks the others (the server never waits on one socket).
+struct CommandServer::Client {
+  int fd;
+  std::string in;
+  std::string out;
+  std::chrono::steady_clock::time_point last_activity;  // a request read or a reply byte sent
+};
+
+CommandServer::CommandServer(std::string path, std::uint32_t mode, Handler handler,
+                             CommandServerLimits limits)
+    : path_(std::move(path)), handler_(std::move(handler)), limits_(limits) {
   struct stat st {};
   if (::lstat(path_.c_str(), &st) == 0) {
     if (!S_ISSOCK(st.st_mode)) {
@@ -76,7 +85,7 @@ CommandServer::CommandServer(std::string path, std::uint32_t mode, Handler handl
     ::close(listen_fd_);
     throw error;
   }
-  if (::chmod(path_.c_str(), static_cast<mode_t>(mode)) != 0 || ::listen(listen_fd_, 16) != 0) {
+  if (::chmod(path_.c_str(), static_cast<mode_t>(mode)) != 0 || ::listen(listen_fd_, 64) != 0) {
     const auto error = sys_error("listen " + path_);
     ::close(listen_fd_);
     ::unlink(path_.c_str());
@@ -105,7 +114,11 @@ nlohmann::json CommandServer::answer(const std::string& line) {
   nlohmann::json request;
   try {
     request = nlohmann::json::parse(line);
-  } catch (const nlohmann::json::parse_error& e) {
+  } catch (const nlohmann::json::out_of_range& e) {
+    // A number nlohmann cannot hold (1e400): the request, not the daemon, is at fault.
+    return {{"ok", false},
+            {"error", std::string("request has a number out of range: ") + e.what()}};
+  } catch (const nlohmann::json::exception& e) {
     return {{"ok", false}, {"error", std::string("request is not JSON: ") + e.what()}};
   }
   if (!request.is_object() || !request.contains("cmd") || !request["cmd"].is_string()) {
@@ -115,45 +128,56 @@ nlohmann::json CommandServer::answer(const std::string& line) {
     return handler_(request);
   } catch (const std::exception& e) {
     return {{"ok", false}, {"error", e.what()}};
+  } catch (...) {
+    return {{"ok", false}, {"error", "internal error answering the request"}};
   }
 }
 
 void CommandServer::serve() {
+  using Clock = std::chrono::steady_clock;
   std::vector<Client> clients;
   std::vector<pollfd> fds;
+  clients.reserve(limits_.max_clients);
+  Clock::time_point accept_paused_until{};
   for (;;) {
+    const Clock::time_point now = Clock::now();
+    // The nearest deadline bounds the wait: a stalled writer, an idle client, the accept pause.
+    Clock::time_point wake = now + std::chrono::seconds(3600);
     fds.clear();
     fds.push_back({wake_pipe_[0], POLLIN, 0});
-    fds.push_back({listen_fd_, POLLIN, 0});
-    for (const Client& c : clients) fds.push_back({c.fd, POLLIN, 0});
-    if (::poll(fds.data(), fds.size(), -1) < 0) {
+    const bool accepting = now >= accept_paused_until;
+    fds.push_back({listen_fd_, static_cast<short>(accepting ? POLLIN : 0), 0});
+    if (!accepting) wake = std::min(wake, accept_paused_until);
+    for (const Client& c : clients) {
+      // While replies wait, no new request is read from that client: its queue stays bounded.
+      const short events = c.out.empty() ? POLLIN : POLLOUT;
+      fds.push_back({c.fd, events, 0});
+      wake = std::min(
+          wake, c.last_activity + (c.out.empty() ? limits_.idle_timeout : limits_.write_deadline));
+    }
+    const auto wait =
+        std::chrono::ceil<std::chrono::milliseconds>(std::max(wake - now, Clock::duration{}));
+    if (::poll(fds.data(), fds.size(), static_cast<int>(wait.count())) < 0) {
       if (errno == EINTR) continue;
       return;
     }
     if (fds[0].revents != 0) break;
-    if ((fds[1].revents & POLLIN) != 0) {
-      const int fd = ::accept4(listen_fd_, nullptr, nullptr, SOCK_CLOEXEC | SOCK_NONBLOCK);
-      if (fd >= 0) clients.push_back({fd, {}});
-    }
+    if ((fds[1].revents & POLLIN) != 0) accept_clients(clients, accept_paused_until);
+    const Clock::time_point after = Clock::now();
     for (std::size_t i = 2; i < fds.size(); ++i) {
-      if (fds[i].revents == 0) continue;
       Client& client = clients[i - 2];
-      char chunk[4096];
-      const ssize_t n = ::recv(client.fd, chunk, sizeof(chunk), 0);
-      bool keep = n > 0 || (n < 0 && (errno == EAGAIN || errno == EINTR));
-      if (n > 0) client.buffer.append(chunk, static_cast<std::size_t>(n));
-      std::size_t newline;
-      while (keep && (newline = client.buffer.find('\n')) != std::string::npos) {
-        const std::string line = client.buffer.substr(0, newline);
-        client.buffer.erase(0, newline + 1);
-        const std::string reply = answer(line).dump() + "\n";
-        served_.fetch_add(1);
-        keep = write_all(client.fd, reply);
+      bool keep = true;
+      if ((fds[i].revents & POLLOUT) != 0 || (fds[i].revents & (POLLERR | POLLHUP)) != 0) {
+        keep = flush(client, after);
       }
-      if (client.buffer.size() > kMaxLine) {
-        (void)write_all(client.fd, R"({"ok":false,"error":"request line too long"})"
-                                   "\n");
-        keep = false;
+      if (keep && (fds[i].revents & POLLIN) != 0) keep = read_requests(client, after);
+      if (keep && client.out.empty() && after - client.last_activity >= limits_.idle_timeout) {
+        keep = false;  // idle: a connection is not held for ever
+        idle_closed_.fetch_add(1);
+      }
+      if (keep && !client.out.empty() && after - client.last_activity >= limits_.write_deadline) {
+        keep = false;  // it stopped reading its replies
+        slow_closed_.fetch_add(1);
       }
       if (!keep) {
         ::close(client.fd);
@@ -162,7 +186,75 @@ void CommandServer::serve() {
     }
     std::erase_if(clients, [](const Client& c) { return c.fd < 0; });
   }
+  // Shutdown: whatever a client has not read is dropped, nobody is waited for.
   for (const Client& c : clients) ::close(c.fd);
+}
+
+void CommandServer::accept_clients(std::vector<Client>& clients,
+                                   std::chrono::steady_clock::time_point& paused_until) {
+  for (;;) {
+    const int fd = ::accept4(listen_fd_, nullptr, nullptr, SOCK_CLOEXEC | SOCK_NONBLOCK);
+    if (fd < 0) {
+      if (errno == EAGAIN || errno == EINTR || errno == ECONNABORTED) return;
+      // Out of descriptors or buffers: the connection stays in the backlog; retrying at once
+      // would spin a core, so the listener rests a while.
+      accept_failures_.fetch_add(1);
+      paused_until = std::chrono::steady_clock::now() + limits_.accept_backoff;
+      return;
+    }
+    if (clients.size() >= limits_.max_clients) {
+      const std::string refusal =
+          reply_line({{"ok", false},
+                      {"error", "too many clients (" + std::to_string(limits_.max_clients) + ")"}});
+      refused_clients_.fetch_add(1);  // counted before the peer can read why
+      (void)::send(fd, refusal.data(), refusal.size(), MSG_NOSIGNAL | MSG_DONTWAIT);
+      ::close(fd);
+      continue;
+    }
+    clients.push_back({fd, {}, {}, std::chrono::steady_clock::now()});
+  }
+}
+
+bool CommandServer::read_requests(Client& client, std::chrono::steady_clock::time_point now) {
+  char chunk[4096];
+  const ssize_t n = ::recv(client.fd, chunk, sizeof(chunk), 0);
+  if (n == 0) return false;
+  if (n < 0) return errno == EAGAIN || errno == EINTR;
+  client.in.append(chunk, static_cast<std::size_t>(n));
+  client.last_activity = now;
+  std::size_t newline;
+  while ((newline = client.in.find('\n')) != std::string::npos) {
+    const std::string line = client.in.substr(0, newline);
+    client.in.erase(0, newline + 1);
+    client.out += reply_line(answer(line));
+    served_.fetch_add(1);
+    if (client.out.size() > limits_.max_queued_bytes) {
+      slow_closed_.fetch_add(1);
+      return false;  // asks faster than it reads
+    }
+  }
+  if (client.in.size() > limits_.max_line_bytes) {
+    client.out += reply_line({{"ok", false}, {"error", "request line too long"}});
+    (void)flush(client, now);
+    return false;
+  }
+  return flush(client, now);
+}
+
+bool CommandServer::flush(Client& client, std::chrono::steady_clock::time_point now) {
+  while (!client.out.empty()) {
+    const ssize_t n =
+        ::send(client.fd, client.out.data(), client.out.size(), MSG_NOSIGNAL | MSG_DONTWAIT);
+    if (n > 0) {
+      client.out.erase(0, static_cast<std::size_t>(n));
+      client.last_activity = now;
+    } else if (n < 0 && (errno == EAGAIN || errno == EINTR)) {
+      return true;  // the rest when it reads
+    } else {
+      return false;
+    }
+  }
+  return true;
 }
 
 nlohmann::json send_request(const std::string& path, const nlohmann::json& request,

@@ -4,12 +4,25 @@
 // {"ok": false, "error": "..."}. Runs on its own thread; the handler it calls must not block on the
 // loop (it reads the loop's latest status and queues commands through lock-free exchanges).
 #include <atomic>
+#include <chrono>
+#include <cstddef>
 #include <functional>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <thread>
+#include <vector>
 
 namespace forklift::app {
+
+// What one client may hold of the server (docs/command-protocol.md).
+struct CommandServerLimits {
+  std::size_t max_clients = 16;                    // more are answered with an error and closed
+  std::size_t max_line_bytes = 64 * 1024;          // a longer request line closes the connection
+  std::size_t max_queued_bytes = 1024 * 1024;      // replies not yet read by the client
+  std::chrono::milliseconds write_deadline{2000};  // replies waiting, none read for this long
+  std::chrono::milliseconds idle_timeout{300000};  // no request and nothing to send
+  std::chrono::milliseconds accept_backoff{100};   // after accept failed (EMFILE, ENFILE, ...)
+};
 
 class CommandServer {
  public:
@@ -17,23 +30,41 @@ class CommandServer {
 
   // Binds and listens at `path` (an existing socket file is replaced; a non-socket is an error)
   // with permission bits `mode`. Throws std::runtime_error with the reason on failure.
-  CommandServer(std::string path, std::uint32_t mode, Handler handler);
+  CommandServer(std::string path, std::uint32_t mode, Handler handler,
+                CommandServerLimits limits = {});
   ~CommandServer();
   CommandServer(const CommandServer&) = delete;
   CommandServer& operator=(const CommandServer&) = delete;
 
   [[nodiscard]] const std::string& path() const { return path_; }
   [[nodiscard]] std::uint64_t requests_served() const { return served_.load(); }
+  // Connections the server closed: the client stopped reading (or asked faster than it read),
+  // stayed idle, or came when max_clients were connected; accept() failures (each followed by a
+  // pause of accept_backoff).
+  [[nodiscard]] std::uint64_t slow_clients_closed() const { return slow_closed_.load(); }
+  [[nodiscard]] std::uint64_t idle_clients_closed() const { return idle_closed_.load(); }
+  [[nodiscard]] std::uint64_t clients_refused() const { return refused_clients_.load(); }
+  [[nodiscard]] std::uint64_t accept_failures() const { return accept_failures_.load(); }
 
  private:
+  struct Client;
   void serve();
+  void accept_clients(std::vector<Client>& clients,
+                      std::chrono::steady_clock::time_point& paused_until);
+  bool read_requests(Client& client, std::chrono::steady_clock::time_point now);
+  static bool flush(Client& client, std::chrono::steady_clock::time_point now);
   nlohmann::json answer(const std::string& line);
 
   std::string path_;
   Handler handler_;
   int listen_fd_ = -1;
   int wake_pipe_[2] = {-1, -1};
+  CommandServerLimits limits_;
   std::atomic<std::uint64_t> served_{0};
+  std::atomic<std::uint64_t> slow_closed_{0};
+  std::atomic<std::uint64_t> idle_closed_{0};
+  std::atomic<std::uint64_t> refused_clients_{0};
+  std::atomic<std::uint64_t> accept_failures_{0};
   std::thread thread_;
 };
 

@@ -4,6 +4,7 @@
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstdio>
 #include <ctime>
@@ -16,9 +17,9 @@
 #include "app/device_factory.hpp"
 #include "app/lidar_set.hpp"
 #include "app/logging.hpp"
+#include "app/loop_params.hpp"
 #include "app/perception_stage.hpp"
 #include "app/planner_worker.hpp"
-#include "app/loop_params.hpp"
 #include "app/status_json.hpp"
 #include "app/watchdog_gate.hpp"
 #include "core/loop_executor.hpp"
@@ -127,7 +128,7 @@ control::OperatorCommand operator_command(const nlohmann::json& r, const BenchSe
 mission::Directive mission_directive(const nlohmann::json& r, const geometry::Pose2& vehicle) {
   mission::Directive d;
   const std::string cmd = r["cmd"].get<std::string>();
-  d.action = cmd == "pickup"    ? mission::Action::kPickup
+  d.action = cmd == "pickup"      ? mission::Action::kPickup
              : cmd == "calibrate" ? mission::Action::kCalibrate
                                   : mission::Action::kPlace;
   if (cmd == "calibrate" && r.value("lidar", std::string("tine")) != "tine") {
@@ -246,13 +247,22 @@ int Daemon::run(std::optional<double> run_for_s, const std::string& stats_json_p
                                       ? default_socket_path(SocketSide::kServer)
                                       : config_.command_server.socket;
   const StatusContext context{config_, devices, lidars, rt, started_s};
+  // The handler runs on the server's thread, which may answer before the constructor returns.
+  std::atomic<const CommandServer*> server_view{nullptr};
   CommandServer server(
       socket_path, config_.command_server.mode,
       [&](const nlohmann::json& request) -> nlohmann::json {
         const std::string cmd = request["cmd"].get<std::string>();
         if (cmd == "status") {
-          return {{"ok", true},
-                  {"status", status_to_json(context, control.read_status(), executor.stats())}};
+          nlohmann::json status = status_to_json(context, control.read_status(), executor.stats());
+          if (const CommandServer* self = server_view.load()) {
+            status["command_server"] = {{"requests_served", self->requests_served()},
+                                        {"slow_clients_closed", self->slow_clients_closed()},
+                                        {"idle_clients_closed", self->idle_clients_closed()},
+                                        {"clients_refused", self->clients_refused()},
+                                        {"accept_failures", self->accept_failures()}};
+          }
+          return {{"ok", true}, {"status", std::move(status)}};
         }
         if (cmd == "jog" || cmd == "mast" || cmd == "stop" || cmd == "reset") {
           const LoopStatus& now = control.read_status();
@@ -298,17 +308,20 @@ int Daemon::run(std::optional<double> run_for_s, const std::string& stats_json_p
               return {{"ok", false},
                       {"error", "a pickup or a calibration needs the tine LIDAR ([lidar.tine])"}};
             }
-            if (truck && !(now.lidars[kLeftLidar].configured && now.lidars[kRightLidar].configured)) {
+            if (truck &&
+                !(now.lidars[kLeftLidar].configured && now.lidars[kRightLidar].configured)) {
               return {{"ok", false},
-                      {"error", "a truck-bed mission needs the vertical LIDARs ([lidar.left] and "
-                                "[lidar.right])"}};
+                      {"error",
+                       "a truck-bed mission needs the vertical LIDARs ([lidar.left] and "
+                       "[lidar.right])"}};
             }
           }
           if (!control.push_mission(m)) {
             return {{"ok", false}, {"error", "command queue full, try again"}};
           }
-          return {{"ok", true},
-                  {"voi_site", {m.directive.voi.x_m, m.directive.voi.y_m, m.directive.voi_radius_m}}};
+          return {
+              {"ok", true},
+              {"voi_site", {m.directive.voi.x_m, m.directive.voi.y_m, m.directive.voi_radius_m}}};
         }
         if (cmd == "sim_fault") {
           if (!devices.sim) {
@@ -318,6 +331,7 @@ int Daemon::run(std::optional<double> run_for_s, const std::string& stats_json_p
         }
         return {{"ok", false}, {"error", "unknown command '" + cmd + "'"}};
       });
+  server_view.store(&server);
   spdlog::info("forkliftd {} serving on {}", config_.path, server.path());
 
   hal::SdNotifier notifier;

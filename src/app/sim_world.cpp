@@ -265,12 +265,9 @@ nlohmann::json SimWorld::status_json() {
   }
   nlohmann::json pallet = nullptr;
   if (s.has_pallet) {
-    pallet = {{"x_m", s.pallet.x_m},
-              {"y_m", s.pallet.y_m},
-              {"yaw_deg", s.pallet.yaw_rad * kRadToDeg},
-              {"z_m", s.pallet_z_m},
-              {"carried", s.carried},
-              {"contact", s.contact}};
+    pallet = {
+        {"x_m", s.pallet.x_m}, {"y_m", s.pallet.y_m},  {"yaw_deg", s.pallet.yaw_rad * kRadToDeg},
+        {"z_m", s.pallet_z_m}, {"carried", s.carried}, {"contact", s.contact}};
   }
   return {{"hokuyos", lidars},
           {"pallet", pallet},
@@ -297,6 +294,9 @@ nlohmann::json SimWorld::status_json() {
             {"last_command_age_s", finite_or_null(g.last_command_age_s)},
             {"last_valid_command_s",
              finite_or_null(*std::max_element(g.last_valid_s.begin(), g.last_valid_s.end()))},
+            // The gateway times out on its oldest stream: a reaction is measured from this one.
+            {"oldest_valid_command_s",
+             finite_or_null(*std::min_element(g.last_valid_s.begin(), g.last_valid_s.end()))},
             {"stop_started_s", finite_or_null(g.stop_started_s)},
             {"stop_start_speed_mps", finite_or_null(g.stop_start_speed_mps)},
             {"stop_start_odometer_m", finite_or_null(g.stop_start_odometer_m)},

@@ -18,6 +18,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <thread>
+#include <vector>
 
 #include "app/command_server.hpp"
 
@@ -281,6 +282,79 @@ TEST_F(DaemonProcess, JogMovesTheSimulatedTruck) {
   EXPECT_TRUE(fs::exists(dir_ / "stats.json"));
 }
 
+// Connects to `path` and writes `bytes`; returns the descriptor (the caller closes it).
+int raw_connect_and_send(const std::string& path, const std::string& bytes) {
+  const int fd = ::socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
+  sockaddr_un addr{};
+  addr.sun_family = AF_UNIX;
+  std::snprintf(addr.sun_path, sizeof(addr.sun_path), "%s", path.c_str());
+  EXPECT_EQ(::connect(fd, reinterpret_cast<sockaddr*>(&addr), sizeof(addr)), 0);
+  EXPECT_EQ(::send(fd, bytes.data(), bytes.size(), MSG_NOSIGNAL),
+            static_cast<ssize_t>(bytes.size()));
+  return fd;
+}
+
+// Reads `count` reply lines from `fd` (2 s deadline each); fewer when the stream ends.
+std::vector<json> read_replies(int fd, std::size_t count) {
+  std::vector<json> replies;
+  std::string buffer;
+  while (replies.size() < count) {
+    const auto nl = buffer.find('\n');
+    if (nl != std::string::npos) {
+      replies.push_back(json::parse(buffer.substr(0, nl)));
+      buffer.erase(0, nl + 1);
+      continue;
+    }
+    pollfd p{fd, POLLIN, 0};
+    if (::poll(&p, 1, 2000) <= 0) break;
+    char chunk[4096];
+    const ssize_t n = ::recv(fd, chunk, sizeof(chunk), 0);
+    if (n <= 0) break;
+    buffer.append(chunk, static_cast<std::size_t>(n));
+  }
+  return replies;
+}
+
+// What once ended forkliftd (a number out of range, bytes that are not UTF-8) or froze its
+// socket (a client that asks and never reads): each gets an error reply or a disconnect, the
+// others are served, and SIGTERM still stops the daemon at once.
+TEST_F(DaemonProcess, HostileRequestsNeitherEndNorBlockTheDaemon) {
+  start_daemon(sim_config(), "30s");
+  wait_for([](const json& s) { return s["vehicle"]["mode"] == "ACTIVE"; }, 3.0);
+  const int hostile = raw_connect_and_send(
+      socket_, "{\"cmd\":\"jog\",\"speed_mps\":1e400}\n{\"cmd\":\"st\xff\"}\n\xc3\n");
+  const std::vector<json> replies = read_replies(hostile, 3);
+  ::close(hostile);
+  ASSERT_EQ(replies.size(), 3U);
+  for (const json& r : replies) EXPECT_EQ(r["ok"], false) << r.dump();
+  EXPECT_NE(replies[0]["error"].get<std::string>().find("number out of range"), std::string::npos);
+  EXPECT_NE(replies[1]["error"].get<std::string>().find("not JSON"), std::string::npos);
+
+  // A status reply is a few kilobytes: 2000 unread fill the socket's buffers many times over.
+  std::string requests;
+  for (int i = 0; i < 2000; ++i) requests += "{\"cmd\":\"status\"}\n";
+  const int stalled = raw_connect_and_send(socket_, requests);
+  for (int i = 0; i < 5; ++i) {
+    const auto t0 = std::chrono::steady_clock::now();
+    EXPECT_EQ(ctl("stop").exit_code, 0);
+    // forkliftctl is a process of its own: its start-up is in this time, not the server's wait.
+    EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::seconds(1)) << i;
+  }
+  const json closed = wait_for(
+      [](const json& s) { return s["command_server"]["slow_clients_closed"].get<int>() >= 1; },
+      5.0);
+  EXPECT_GE(closed["command_server"]["slow_clients_closed"].get<int>(), 1);
+  ::close(stalled);
+
+  const int second = raw_connect_and_send(socket_, requests);  // stalls while the daemon stops
+  const auto t0 = std::chrono::steady_clock::now();
+  ::kill(daemon_pid_, SIGTERM);
+  EXPECT_EQ(wait_daemon(), 0);
+  EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::seconds(3));
+  ::close(second);
+  EXPECT_FALSE(fs::exists(socket_));  // removed on the way out
+}
+
 // Cutting the daemon's command stream on the simulated bus: the truck reports a command timeout,
 // brakes and stands still. (The exact time bounds are checked on virtual time in lockstep_test.)
 TEST_F(DaemonProcess, CutCommandStreamStopsTheTruck) {
@@ -300,12 +374,16 @@ TEST_F(DaemonProcess, CutCommandStreamStopsTheTruck) {
   EXPECT_EQ(t["reason"], "COMMAND_TIMEOUT");
   EXPECT_EQ(t["mode"], "READY");
   EXPECT_EQ(t["speed_mps"].get<double>(), 0.0);
+  // Both stamps are the gateway's own clock, and the timeout runs from the stream that went
+  // quiet first (the streams are sent at different phases of a cycle: the newest is a few
+  // milliseconds younger).
   const double reaction =
-      t["stop_started_s"].get<double>() - t["last_valid_command_s"].get<double>();
+      t["stop_started_s"].get<double>() - t["oldest_valid_command_s"].get<double>();
   const double distance = t["odometer_m"].get<double>() - t["stop_start_odometer_m"].get<double>();
   ::testing::Test::RecordProperty("reaction_s", std::to_string(reaction));
   ::testing::Test::RecordProperty("braking_distance_m", std::to_string(distance));
-  EXPECT_GE(reaction, 0.1);
+  EXPECT_GE(reaction, 0.1 - 1e-6);
+  EXPECT_LT(reaction, 0.5);  // steps every 10 ms, but a sanitizer may hold its thread back
   EXPECT_LT(distance, 0.5 * 0.5 / (2 * 1.5) + 1e-3);  // braking part of docs/sim-truck.md
   // The daemon saw the truck drop out through the feedback it still receives, and latched.
   const json latched =

@@ -1,19 +1,82 @@
 #include "app/command_server.hpp"
 
 #include <gtest/gtest.h>
+#include <poll.h>
+#include <sys/resource.h>
 #include <sys/socket.h>
 #include <sys/stat.h>
 #include <sys/un.h>
 #include <unistd.h>
 
+#include <chrono>
 #include <cstdlib>
 #include <fstream>
+#include <thread>
 
 namespace forklift::app {
 namespace {
 
 std::string temp_socket(const char* name) {
   return "/tmp/forklift-test-" + std::to_string(::getpid()) + "-" + name + ".sock";
+}
+
+// A client that speaks raw bytes: connects, writes, reads lines with a deadline.
+class RawClient {
+ public:
+  explicit RawClient(const std::string& path) : fd_(::socket(AF_UNIX, SOCK_STREAM, 0)) {
+    sockaddr_un addr{};
+    addr.sun_family = AF_UNIX;
+    std::snprintf(addr.sun_path, sizeof(addr.sun_path), "%s", path.c_str());
+    connected_ = ::connect(fd_, reinterpret_cast<sockaddr*>(&addr), sizeof(addr)) == 0;
+  }
+  ~RawClient() { ::close(fd_); }
+  RawClient(const RawClient&) = delete;
+  RawClient& operator=(const RawClient&) = delete;
+  [[nodiscard]] bool connected() const { return connected_; }
+  [[nodiscard]] int fd() const { return fd_; }
+  bool send_all(const std::string& bytes) const {
+    return ::send(fd_, bytes.data(), bytes.size(), MSG_NOSIGNAL) ==
+           static_cast<ssize_t>(bytes.size());
+  }
+  // The next line, or "" at end of stream or after `timeout_ms` without one.
+  std::string read_line(int timeout_ms = 2000) {
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::milliseconds(timeout_ms);
+    while (buffer_.find('\n') == std::string::npos) {
+      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
+          deadline - std::chrono::steady_clock::now());
+      pollfd p{fd_, POLLIN, 0};
+      if (left.count() <= 0 || ::poll(&p, 1, static_cast<int>(left.count())) <= 0) return "";
+      char chunk[4096];
+      const ssize_t n = ::recv(fd_, chunk, sizeof(chunk), 0);
+      if (n <= 0) return "";
+      buffer_.append(chunk, static_cast<std::size_t>(n));
+    }
+    const std::string line = buffer_.substr(0, buffer_.find('\n'));
+    buffer_.erase(0, line.size() + 1);
+    return line;
+  }
+  // Whether the server closed the connection within `timeout_ms` (what it still sent is read).
+  bool closed_by_server(int timeout_ms) const {
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::milliseconds(timeout_ms);
+    for (;;) {
+      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
+          deadline - std::chrono::steady_clock::now());
+      pollfd p{fd_, POLLIN, 0};
+      if (left.count() <= 0 || ::poll(&p, 1, static_cast<int>(left.count())) <= 0) return false;
+      char chunk[65536];
+      const ssize_t n = ::recv(fd_, chunk, sizeof(chunk), 0);
+      if (n <= 0) return true;
+    }
+  }
+
+ private:
+  int fd_;
+  bool connected_ = false;
+  std::string buffer_;
+};
+
+nlohmann::json ok_handler(const nlohmann::json& r) {
+  return {{"ok", true}, {"cmd", r["cmd"]}};
 }
 
 TEST(CommandServer, AnswersJsonLinesThroughTheHandler) {
@@ -67,6 +130,153 @@ TEST(CommandServer, RejectsMalformedRequests) {
   EXPECT_NE(first["error"].get<std::string>().find("not JSON"), std::string::npos);
   EXPECT_EQ(second["ok"], false);
   EXPECT_EQ(second["error"], "request needs a string field \"cmd\"");
+}
+
+// nlohmann throws out_of_range for a number it cannot hold; once, that ended the daemon.
+TEST(CommandServer, ANumberOutOfRangeIsAnErrorReplyAndTheServerStaysUp) {
+  const std::string path = temp_socket("overflow");
+  CommandServer server(path, 0600, ok_handler);
+  RawClient c(path);
+  ASSERT_TRUE(c.connected());
+  ASSERT_TRUE(c.send_all("{\"cmd\":\"jog\",\"speed_mps\":1e400}\n"));
+  const auto reply = nlohmann::json::parse(c.read_line());
+  EXPECT_EQ(reply["ok"], false);
+  EXPECT_NE(reply["error"].get<std::string>().find("request has a number out of range"),
+            std::string::npos)
+      << reply.dump();
+  EXPECT_EQ(send_request(path, {{"cmd", "status"}})["ok"], true);
+}
+
+// A byte that is not UTF-8: the parser's message quotes it, and dumping that once threw.
+TEST(CommandServer, InvalidUtf8IsAnErrorReplyInValidUtf8) {
+  const std::string path = temp_socket("utf8");
+  CommandServer server(path, 0600, [](const nlohmann::json& r) -> nlohmann::json {
+    // A handler that echoes what it got (as the daemon's error messages do).
+    throw std::invalid_argument("unknown command " + r["cmd"].get<std::string>());
+  });
+  RawClient c(path);
+  ASSERT_TRUE(c.connected());
+  ASSERT_TRUE(c.send_all("{\"cmd\":\"st\xff\xfe\"}\n\xc3\n"));
+  for (int i = 0; i < 2; ++i) {
+    const std::string line = c.read_line();
+    ASSERT_FALSE(line.empty()) << "reply " << i;
+    const auto reply = nlohmann::json::parse(line);  // parses: the reply is valid UTF-8
+    EXPECT_EQ(reply["ok"], false);
+    EXPECT_NE(reply["error"].get<std::string>().find("not JSON"), std::string::npos)
+        << reply.dump();
+  }
+  // A valid string the handler puts into its message comes back whole.
+  ASSERT_TRUE(c.send_all("{\"cmd\":\"tanz\"}\n"));
+  EXPECT_EQ(nlohmann::json::parse(c.read_line())["error"], "unknown command tanz");
+}
+
+// A client that sends requests and never reads its replies: the others are served at once,
+// it is disconnected when its replies have waited the write deadline, and the server's
+// shutdown does not wait for it.
+TEST(CommandServer, AClientThatDoesNotReadBlocksNobody) {
+  const std::string path = temp_socket("stall");
+  CommandServerLimits limits;
+  limits.write_deadline = std::chrono::milliseconds(300);
+  const std::string big(64 * 1024, 'x');
+  auto server = std::make_unique<CommandServer>(
+      path, 0600,
+      [&big](const nlohmann::json&) -> nlohmann::json {
+        return {{"ok", true}, {"pad", big}};
+      },
+      limits);
+  RawClient stalled(path);
+  ASSERT_TRUE(stalled.connected());
+  // Enough requests that the replies overfill the socket's buffers many times over.
+  std::string requests;
+  for (int i = 0; i < 64; ++i) requests += "{\"cmd\":\"status\"}\n";
+  ASSERT_TRUE(stalled.send_all(requests));
+  for (int i = 0; i < 5; ++i) {
+    const auto t0 = std::chrono::steady_clock::now();
+    EXPECT_EQ(send_request(path, {{"cmd", "stop"}}, 1.0)["ok"], true);
+    // Served while the stalled client's replies wait (the bound of the issue: 100 ms).
+    EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::milliseconds(100)) << i;
+  }
+  EXPECT_TRUE(stalled.closed_by_server(5000));
+  EXPECT_GE(server->slow_clients_closed(), 1U);
+
+  RawClient second(path);  // the same again, and the server is destroyed while it stalls
+  ASSERT_TRUE(second.send_all(requests));
+  EXPECT_EQ(send_request(path, {{"cmd", "stop"}}, 1.0)["ok"], true);
+  const auto t0 = std::chrono::steady_clock::now();
+  server.reset();
+  EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::milliseconds(250));
+}
+
+TEST(CommandServer, ClientsBeyondTheLimitAreRefusedWithAReason) {
+  const std::string path = temp_socket("many");
+  CommandServerLimits limits;
+  limits.max_clients = 2;
+  CommandServer server(path, 0600, ok_handler, limits);
+  RawClient a(path);
+  RawClient b(path);
+  // Served, so both are the server's clients before the third comes.
+  ASSERT_TRUE(a.send_all("{\"cmd\":\"status\"}\n"));
+  ASSERT_TRUE(b.send_all("{\"cmd\":\"status\"}\n"));
+  ASSERT_FALSE(a.read_line().empty());
+  ASSERT_FALSE(b.read_line().empty());
+  RawClient c(path);
+  const std::string refusal = c.read_line();
+  ASSERT_FALSE(refusal.empty());
+  EXPECT_EQ(nlohmann::json::parse(refusal)["error"], "too many clients (2)");
+  EXPECT_EQ(server.clients_refused(), 1U);
+  ASSERT_TRUE(a.send_all("{\"cmd\":\"status\"}\n"));  // the first two still served
+  EXPECT_EQ(nlohmann::json::parse(a.read_line())["ok"], true);
+}
+
+TEST(CommandServer, AnIdleClientIsClosed) {
+  const std::string path = temp_socket("idle");
+  CommandServerLimits limits;
+  limits.idle_timeout = std::chrono::milliseconds(200);
+  CommandServer server(path, 0600, ok_handler, limits);
+  RawClient idle(path);
+  ASSERT_TRUE(idle.send_all("{\"cmd\":\"status\"}\n"));
+  ASSERT_FALSE(idle.read_line().empty());
+  EXPECT_TRUE(idle.closed_by_server(3000));
+  EXPECT_EQ(server.idle_clients_closed(), 1U);
+}
+
+// Out of descriptors, accept() fails while the connection waits in the backlog: the server
+// counts it and rests instead of retrying at once (that spun a core), and serves the connection
+// once descriptors are back.
+TEST(CommandServer, AcceptFailingForWantOfDescriptorsBacksOffAndRecovers) {
+  const std::string path = temp_socket("emfile");
+  CommandServerLimits limits;
+  limits.accept_backoff = std::chrono::milliseconds(50);
+  CommandServer server(path, 0600, ok_handler, limits);
+  rlimit saved{};
+  ASSERT_EQ(::getrlimit(RLIMIT_NOFILE, &saved), 0);
+  // The lowest free descriptor number is the count in use (near enough): the client's socket
+  // takes the last one, the server's accept finds none.
+  const int probe = ::dup(0);
+  ASSERT_GE(probe, 0);
+  ::close(probe);
+  rlimit tight = saved;
+  tight.rlim_cur = static_cast<rlim_t>(probe) + 1;
+  ASSERT_EQ(::setrlimit(RLIMIT_NOFILE, &tight), 0);
+  auto client = std::make_unique<RawClient>(path);
+  const bool connected = client->connected();
+  const bool sent = client->send_all("{\"cmd\":\"status\"}\n");
+  // The first failure, then what 200 ms more bring: one per rest of 50 ms, not thousands.
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(3);
+  while (server.accept_failures() == 0 && std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  const std::uint64_t first = server.accept_failures();
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  const std::uint64_t failures = server.accept_failures() - first;
+  ASSERT_EQ(::setrlimit(RLIMIT_NOFILE, &saved), 0);
+  ASSERT_TRUE(connected);
+  ASSERT_TRUE(sent);
+  EXPECT_GE(first, 1U);
+  EXPECT_LE(failures, 10U);  // 200 ms / 50 ms = 4, with room for a loaded machine
+  const std::string reply = client->read_line(3000);  // accepted once descriptors are back
+  ASSERT_FALSE(reply.empty());
+  EXPECT_EQ(nlohmann::json::parse(reply)["ok"], true);
 }
 
 TEST(CommandServer, RefusesToReplaceANonSocket) {
