@@ -7,8 +7,10 @@
 #include <sys/un.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <chrono>
+#include <cstdio>
 #include <cstring>
 #include <stdexcept>
 #include <vector>
@@ -48,6 +50,46 @@ bool write_all(int fd, const std::string& text) {
   return true;
 }
 
+// The peer's role from its credentials at connect time. Unknown credentials: no role.
+std::pair<PeerRole, uid_t> identify_peer(int fd, const CommandServerAccess& access) {
+  ucred cred{};
+  socklen_t len = sizeof(cred);
+  if (::getsockopt(fd, SOL_SOCKET, SO_PEERCRED, &cred, &len) != 0) {
+    return {PeerRole::kNone, static_cast<uid_t>(-1)};
+  }
+  // Supplementary groups as they were when the peer connected (Linux 4.13).
+  std::vector<gid_t> groups(64);
+  socklen_t glen = static_cast<socklen_t>(groups.size() * sizeof(gid_t));
+  if (::getsockopt(fd, SOL_SOCKET, SO_PEERGROUPS, groups.data(), &glen) != 0 && errno == ERANGE) {
+    groups.resize(glen / sizeof(gid_t));
+    (void)::getsockopt(fd, SOL_SOCKET, SO_PEERGROUPS, groups.data(), &glen);
+  }
+  groups.resize(std::min<std::size_t>(groups.size(), glen / sizeof(gid_t)));
+  return {peer_role(cred.uid, cred.gid, groups, access, ::geteuid()), cred.uid};
+}
+
+// The socket's directory: a directory, the server's user's or root's, writable by no one else.
+void check_socket_directory(const std::string& socket_path) {
+  const auto slash = socket_path.rfind('/');
+  const std::string dir =
+      slash == std::string::npos ? "." : socket_path.substr(0, slash + (slash == 0));
+  struct stat st {};
+  if (::stat(dir.c_str(), &st) != 0) throw sys_error("socket directory " + dir);
+  if (!S_ISDIR(st.st_mode))
+    throw std::runtime_error("socket directory " + dir + " is not a directory");
+  if (st.st_uid != ::geteuid() && st.st_uid != 0) {
+    throw std::runtime_error("refusing to serve in " + dir + ": it belongs to uid " +
+                             std::to_string(st.st_uid) +
+                             "; put the socket in a directory only the daemon owns");
+  }
+  if ((st.st_mode & (S_IWGRP | S_IWOTH)) != 0) {
+    char mode[8];
+    std::snprintf(mode, sizeof(mode), "%04o", static_cast<unsigned>(st.st_mode & 07777));
+    throw std::runtime_error("refusing to serve in " + dir + ": others may write to it (mode " +
+                             mode + "); put the socket in a directory only the daemon owns");
+  }
+}
+
 // The reply as one line. A handler's strings may echo a request's bytes, which need not be UTF-8:
 // invalid sequences are replaced, never thrown.
 std::string reply_line(const nlohmann::json& reply) {
@@ -60,14 +102,31 @@ std::string reply_line(const nlohmann::json& reply) {
 // reading never blocks the others (the server never waits on one socket).
 struct CommandServer::Client {
   int fd;
+  PeerRole role;
+  uid_t uid;
   std::string in;
   std::string out;
   std::chrono::steady_clock::time_point last_activity;  // a request read or a reply byte sent
 };
 
+PeerRole peer_role(uid_t uid, gid_t gid, std::span<const gid_t> groups,
+                   const CommandServerAccess& access, uid_t server_uid) {
+  if (uid == 0 || uid == server_uid) return PeerRole::kOperator;
+  const auto member = [&](const std::optional<gid_t>& g) {
+    return g && (gid == *g || std::find(groups.begin(), groups.end(), *g) != groups.end());
+  };
+  if (member(access.operator_gid)) return PeerRole::kOperator;
+  if (member(access.read_only_gid)) return PeerRole::kReadOnly;
+  return PeerRole::kNone;
+}
+
 CommandServer::CommandServer(std::string path, std::uint32_t mode, Handler handler,
-                             CommandServerLimits limits)
-    : path_(std::move(path)), handler_(std::move(handler)), limits_(limits) {
+                             CommandServerLimits limits, CommandServerAccess access)
+    : path_(std::move(path)),
+      handler_(std::move(handler)),
+      limits_(limits),
+      access_(std::move(access)) {
+  check_socket_directory(path_);
   struct stat st {};
   if (::lstat(path_.c_str(), &st) == 0) {
     if (!S_ISSOCK(st.st_mode)) {
@@ -83,6 +142,14 @@ CommandServer::CommandServer(std::string path, std::uint32_t mode, Handler handl
   if (::bind(listen_fd_, reinterpret_cast<const sockaddr*>(&addr), sizeof(addr)) != 0) {
     const auto error = sys_error("bind " + path_);
     ::close(listen_fd_);
+    throw error;
+  }
+  if (access_.socket_gid &&
+      ::chown(path_.c_str(), static_cast<uid_t>(-1), *access_.socket_gid) != 0) {
+    const auto error =
+        sys_error("chgrp " + path_ + " to gid " + std::to_string(*access_.socket_gid));
+    ::close(listen_fd_);
+    ::unlink(path_.c_str());
     throw error;
   }
   if (::chmod(path_.c_str(), static_cast<mode_t>(mode)) != 0 || ::listen(listen_fd_, 64) != 0) {
@@ -110,7 +177,7 @@ CommandServer::~CommandServer() {
   ::unlink(path_.c_str());
 }
 
-nlohmann::json CommandServer::answer(const std::string& line) {
+nlohmann::json CommandServer::answer(const std::string& line, const Client& client) {
   nlohmann::json request;
   try {
     request = nlohmann::json::parse(line);
@@ -123,6 +190,22 @@ nlohmann::json CommandServer::answer(const std::string& line) {
   }
   if (!request.is_object() || !request.contains("cmd") || !request["cmd"].is_string()) {
     return {{"ok", false}, {"error", "request needs a string field \"cmd\""}};
+  }
+  const std::string& cmd = request["cmd"].get_ref<const std::string&>();
+  if (client.role != PeerRole::kOperator) {
+    const bool readable =
+        client.role == PeerRole::kReadOnly &&
+        std::find(access_.read_only_commands.begin(), access_.read_only_commands.end(), cmd) !=
+            access_.read_only_commands.end();
+    if (!readable) {
+      denied_.fetch_add(1);
+      return {{"ok", false},
+              {"error", client.role == PeerRole::kReadOnly
+                            ? "permission denied: '" + cmd + "' needs the operator group (uid " +
+                                  std::to_string(client.uid) + " may only read status)"
+                            : "permission denied: uid " + std::to_string(client.uid) +
+                                  " is in neither the operator nor the read-only group"}};
+    }
   }
   try {
     return handler_(request);
@@ -211,7 +294,8 @@ void CommandServer::accept_clients(std::vector<Client>& clients,
       ::close(fd);
       continue;
     }
-    clients.push_back({fd, {}, {}, std::chrono::steady_clock::now()});
+    const auto [role, uid] = identify_peer(fd, access_);
+    clients.push_back({fd, role, uid, {}, {}, std::chrono::steady_clock::now()});
   }
 }
 
@@ -226,7 +310,7 @@ bool CommandServer::read_requests(Client& client, std::chrono::steady_clock::tim
   while ((newline = client.in.find('\n')) != std::string::npos) {
     const std::string line = client.in.substr(0, newline);
     client.in.erase(0, newline + 1);
-    client.out += reply_line(answer(line));
+    client.out += reply_line(answer(line, client));
     served_.fetch_add(1);
     if (client.out.size() > limits_.max_queued_bytes) {
       slow_closed_.fetch_add(1);
@@ -301,7 +385,8 @@ std::string default_socket_path(SocketSide side) {
   if (const char* xdg = std::getenv("XDG_RUNTIME_DIR"); xdg != nullptr && *xdg != '\0') {
     return std::string(xdg) + "/forkliftd.sock";
   }
-  return "/tmp/forkliftd-" + std::to_string(::getuid()) + ".sock";
+  // A directory of its own: /tmp is everybody's (the server creates it, mode 0700).
+  return "/tmp/forkliftd-" + std::to_string(::getuid()) + "/forkliftd.sock";
 }
 
 }  // namespace forklift::app

@@ -3,11 +3,15 @@
 // JSON object {"cmd": "...", ...}; each answer one JSON object {"ok": true, ...} or
 // {"ok": false, "error": "..."}. Runs on its own thread; the handler it calls must not block on the
 // loop (it reads the loop's latest status and queues commands through lock-free exchanges).
+#include <sys/types.h>
+
 #include <atomic>
 #include <chrono>
 #include <cstddef>
 #include <functional>
 #include <nlohmann/json.hpp>
+#include <optional>
+#include <span>
 #include <string>
 #include <thread>
 #include <vector>
@@ -24,14 +28,31 @@ struct CommandServerLimits {
   std::chrono::milliseconds accept_backoff{100};   // after accept failed (EMFILE, ENFILE, ...)
 };
 
+// Who may do what, from the peer's credentials (SO_PEERCRED, SO_PEERGROUPS at connect).
+enum class PeerRole { kNone, kReadOnly, kOperator };
+
+struct CommandServerAccess {
+  std::optional<gid_t> operator_gid;   // members command everything
+  std::optional<gid_t> read_only_gid;  // members send read_only_commands only
+  std::optional<gid_t> socket_gid;     // the socket file's group (who may connect at all)
+  std::vector<std::string> read_only_commands{"status"};
+};
+
+// Root and the server's own user operate; then the operator group, then the read-only group
+// (primary or supplementary).
+PeerRole peer_role(uid_t uid, gid_t gid, std::span<const gid_t> groups,
+                   const CommandServerAccess& access, uid_t server_uid);
+
 class CommandServer {
  public:
   using Handler = std::function<nlohmann::json(const nlohmann::json& request)>;
 
   // Binds and listens at `path` (an existing socket file is replaced; a non-socket is an error)
-  // with permission bits `mode`. Throws std::runtime_error with the reason on failure.
+  // with permission bits `mode` and the group access.socket_gid. The directory must be the
+  // server's user's (or root's) and writable by nobody else: a socket anyone may replace is not
+  // the daemon's. Throws std::runtime_error with the reason on failure.
   CommandServer(std::string path, std::uint32_t mode, Handler handler,
-                CommandServerLimits limits = {});
+                CommandServerLimits limits = {}, CommandServerAccess access = {});
   ~CommandServer();
   CommandServer(const CommandServer&) = delete;
   CommandServer& operator=(const CommandServer&) = delete;
@@ -45,6 +66,7 @@ class CommandServer {
   [[nodiscard]] std::uint64_t idle_clients_closed() const { return idle_closed_.load(); }
   [[nodiscard]] std::uint64_t clients_refused() const { return refused_clients_.load(); }
   [[nodiscard]] std::uint64_t accept_failures() const { return accept_failures_.load(); }
+  [[nodiscard]] std::uint64_t requests_denied() const { return denied_.load(); }
 
  private:
   struct Client;
@@ -53,18 +75,20 @@ class CommandServer {
                       std::chrono::steady_clock::time_point& paused_until);
   bool read_requests(Client& client, std::chrono::steady_clock::time_point now);
   static bool flush(Client& client, std::chrono::steady_clock::time_point now);
-  nlohmann::json answer(const std::string& line);
+  nlohmann::json answer(const std::string& line, const Client& client);
 
   std::string path_;
   Handler handler_;
   int listen_fd_ = -1;
   int wake_pipe_[2] = {-1, -1};
   CommandServerLimits limits_;
+  CommandServerAccess access_;
   std::atomic<std::uint64_t> served_{0};
   std::atomic<std::uint64_t> slow_closed_{0};
   std::atomic<std::uint64_t> idle_closed_{0};
   std::atomic<std::uint64_t> refused_clients_{0};
   std::atomic<std::uint64_t> accept_failures_{0};
+  std::atomic<std::uint64_t> denied_{0};
   std::thread thread_;
 };
 

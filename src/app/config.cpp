@@ -296,9 +296,14 @@ Config parse_config(const std::string& text, const std::string& path) {
   TableReader server(section(top, "command_server"), "command_server", path);
   server.read("socket", config.command_server.socket);
   server.read("mode", config.command_server.mode);
-  if (config.command_server.mode > 0777) {
-    server.fail(server.node("mode")->source(), "'command_server.mode' must be <= 0o777");
+  if ((config.command_server.mode & ~0660U) != 0) {
+    server.fail(server.node("mode")->source(),
+                fmt::format("'command_server.mode' = 0o{:o} gives more than 0o660 (read and write "
+                            "for the daemon's user and the socket's group, nothing for others)",
+                            config.command_server.mode));
   }
+  server.read("operator_group", config.command_server.operator_group);
+  server.read("read_only_group", config.command_server.read_only_group);
   server.reject_unknown();
 
   const toml::node* vehicle_node = root.get("vehicle");

@@ -42,7 +42,13 @@ struct CommandServerSection {
   // else $XDG_RUNTIME_DIR/forkliftd.sock, else /tmp/forkliftd-UID.sock (the same search as
   // forkliftctl's, so both find each other without flags).
   std::string socket = "auto";
-  std::uint32_t mode = 0660;
+  std::uint32_t mode = 0660;  // at most 0660: the socket's group is who may connect
+  // Who may do what (the peer's credentials, SO_PEERCRED): members of operator_group command
+  // motion and missions; members of read_only_group only read status; root and the daemon's own
+  // user always operate. With a read-only group the socket belongs to it (so its members can
+  // connect at all), else to the operator group. "" = no such group.
+  std::string operator_group = "forkliftd";
+  std::string read_only_group;
 };
 
 struct VehicleSection {
@@ -55,8 +61,8 @@ struct VehicleSection {
   double max_steer_deg = 70.0;
   double max_lift_mps = 0.3;
   double max_tilt_deg = 8.0;
-  double stop_decel_mps2 = 1.0;     // requested deceleration for a controlled stop
-  double shutdown_timeout_s = 5.0;  // --run-for / SIGTERM: longest wait for standstill
+  double stop_decel_mps2 = 1.0;          // requested deceleration for a controlled stop
+  double shutdown_timeout_s = 5.0;       // --run-for / SIGTERM: longest wait for standstill
   double encoder_counts_per_m = 1000.0;  // odometry from the wheel report's encoder (0: speed)
   bool use_gyro = true;                  // heading from the yaw-rate report
 };

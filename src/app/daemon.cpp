@@ -1,16 +1,22 @@
 #include "app/daemon.hpp"
 
+#include <grp.h>
 #include <signal.h>
 #include <spdlog/spdlog.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <atomic>
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <ctime>
 #include <fstream>
 #include <iostream>
 #include <optional>
+#include <vector>
 
 #include "app/command_server.hpp"
 #include "app/control_loop.hpp"
@@ -69,6 +75,55 @@ struct SafetyDrivers {
     return io;
   }
 };
+
+// The group `name`'s id; none for "" or a group this system does not have (warned).
+std::optional<gid_t> group_id(const std::string& name, const char* role) {
+  if (name.empty()) return std::nullopt;
+  std::vector<char> buffer(16384);
+  group g{};
+  group* found = nullptr;
+  if (::getgrnam_r(name.c_str(), &g, buffer.data(), buffer.size(), &found) != 0 ||
+      found == nullptr) {
+    spdlog::warn("command_server.{} = \"{}\": no such group; nobody is in it", role, name);
+    return std::nullopt;
+  }
+  return found->gr_gid;
+}
+
+bool in_group(gid_t gid) {
+  if (::getegid() == gid || ::geteuid() == 0) return true;
+  std::vector<gid_t> groups(static_cast<std::size_t>(std::max(::getgroups(0, nullptr), 0)));
+  const int n = ::getgroups(static_cast<int>(groups.size()), groups.data());
+  return std::find(groups.begin(), groups.begin() + std::max(n, 0), gid) != groups.end();
+}
+
+// Who may do what on the socket (CommandServerAccess) from the configuration's group names.
+CommandServerAccess command_access(const CommandServerSection& c) {
+  CommandServerAccess a;
+  a.operator_gid = group_id(c.operator_group, "operator_group");
+  a.read_only_gid = group_id(c.read_only_group, "read_only_group");
+  const std::optional<gid_t> socket_group = a.read_only_gid ? a.read_only_gid : a.operator_gid;
+  // Only a group the daemon is in can be given the socket (chgrp); otherwise its members could
+  // not connect, and only root and the daemon's user can (a warning, not a refusal: a developer's
+  // daemon on a machine that has the service's group).
+  if (socket_group && in_group(*socket_group)) {
+    a.socket_gid = socket_group;
+  } else if (socket_group) {
+    spdlog::warn("the command socket stays in the daemon's group: forkliftd is not in gid {}",
+                 *socket_group);
+  }
+  return a;
+}
+
+// The fallback socket's own directory (/tmp/forkliftd-UID): created 0700 when missing; the
+// server then checks that it is the daemon's and nobody else's.
+void prepare_socket_directory(const std::string& socket_path) {
+  const std::string dir = socket_path.substr(0, socket_path.rfind('/'));
+  if (dir.rfind("/tmp/forkliftd-", 0) != 0) return;
+  if (::mkdir(dir.c_str(), 0700) != 0 && errno != EEXIST) {
+    throw std::runtime_error("cannot create " + dir + ": " + std::strerror(errno));
+  }
+}
 
 // Parses one bench command request into an operator command. Throws std::invalid_argument.
 control::OperatorCommand operator_command(const nlohmann::json& r, const BenchSection& bench) {
@@ -246,6 +301,8 @@ int Daemon::run(std::optional<double> run_for_s, const std::string& stats_json_p
   const std::string socket_path = config_.command_server.socket == "auto"
                                       ? default_socket_path(SocketSide::kServer)
                                       : config_.command_server.socket;
+  if (config_.command_server.socket == "auto") prepare_socket_directory(socket_path);
+  const CommandServerAccess access = command_access(config_.command_server);
   const StatusContext context{config_, devices, lidars, rt, started_s};
   // The handler runs on the server's thread, which may answer before the constructor returns.
   std::atomic<const CommandServer*> server_view{nullptr};
@@ -260,7 +317,8 @@ int Daemon::run(std::optional<double> run_for_s, const std::string& stats_json_p
                                         {"slow_clients_closed", self->slow_clients_closed()},
                                         {"idle_clients_closed", self->idle_clients_closed()},
                                         {"clients_refused", self->clients_refused()},
-                                        {"accept_failures", self->accept_failures()}};
+                                        {"accept_failures", self->accept_failures()},
+                                        {"requests_denied", self->requests_denied()}};
           }
           return {{"ok", true}, {"status", std::move(status)}};
         }
@@ -330,7 +388,8 @@ int Daemon::run(std::optional<double> run_for_s, const std::string& stats_json_p
           return devices.sim->apply_fault(request);
         }
         return {{"ok", false}, {"error", "unknown command '" + cmd + "'"}};
-      });
+      },
+      CommandServerLimits{}, access);
   server_view.store(&server);
   spdlog::info("forkliftd {} serving on {}", config_.path, server.path());
 

@@ -1,23 +1,30 @@
 #include "app/command_server.hpp"
 
+#include <grp.h>
 #include <gtest/gtest.h>
 #include <poll.h>
+#include <pwd.h>
 #include <sys/resource.h>
 #include <sys/socket.h>
 #include <sys/stat.h>
 #include <sys/un.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <chrono>
 #include <cstdlib>
 #include <fstream>
 #include <thread>
+#include <vector>
 
 namespace forklift::app {
 namespace {
 
+// A socket in this process's own directory (the server refuses /tmp itself: anyone may write).
 std::string temp_socket(const char* name) {
-  return "/tmp/forklift-test-" + std::to_string(::getpid()) + "-" + name + ".sock";
+  const std::string dir = "/tmp/forklift-test-" + std::to_string(::getpid());
+  ::mkdir(dir.c_str(), 0755);
+  return dir + "/" + name + ".sock";
 }
 
 // A client that speaks raw bytes: connects, writes, reads lines with a deadline.
@@ -279,6 +286,180 @@ TEST(CommandServer, AcceptFailingForWantOfDescriptorsBacksOffAndRecovers) {
   EXPECT_EQ(nlohmann::json::parse(reply)["ok"], true);
 }
 
+TEST(PeerRole, RootAndTheServersUserOperateThenTheGroupsDecide) {
+  CommandServerAccess a;
+  a.operator_gid = 500;
+  a.read_only_gid = 600;
+  const std::vector<gid_t> none;
+  const std::vector<gid_t> with_operator{100, 500};
+  const std::vector<gid_t> with_reader{600};
+  EXPECT_EQ(peer_role(0, 0, none, a, 1000), PeerRole::kOperator);
+  EXPECT_EQ(peer_role(1000, 1000, none, a, 1000), PeerRole::kOperator);  // the daemon's user
+  EXPECT_EQ(peer_role(1001, 500, none, a, 1000), PeerRole::kOperator);   // primary group
+  EXPECT_EQ(peer_role(1001, 100, with_operator, a, 1000), PeerRole::kOperator);
+  EXPECT_EQ(peer_role(1001, 100, with_reader, a, 1000), PeerRole::kReadOnly);
+  EXPECT_EQ(peer_role(1001, 600, with_operator, a, 1000), PeerRole::kOperator);  // both: operates
+  EXPECT_EQ(peer_role(1001, 100, none, a, 1000), PeerRole::kNone);
+  const CommandServerAccess no_groups;
+  EXPECT_EQ(peer_role(1001, 500, with_operator, no_groups, 1000), PeerRole::kNone);
+}
+
+TEST(CommandServer, RefusesADirectoryOthersMayWrite) {
+  const std::string dir = "/tmp/forklift-test-" + std::to_string(::getpid()) + "-open";
+  ::mkdir(dir.c_str(), 0700);
+  ASSERT_EQ(::chmod(dir.c_str(), 0777), 0);
+  try {
+    CommandServer server(dir + "/s.sock", 0660, ok_handler);
+    ADD_FAILURE() << "served in a world-writable directory";
+  } catch (const std::runtime_error& e) {
+    EXPECT_EQ(std::string(e.what()), "refusing to serve in " + dir +
+                                         ": others may write to it (mode 0777); put the socket "
+                                         "in a directory only the daemon owns");
+  }
+  try {
+    CommandServer server("/tmp/forklift-in-tmp-itself.sock", 0660, ok_handler);
+    ADD_FAILURE() << "served in /tmp";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("(mode 1777)"), std::string::npos) << e.what();
+  }
+  EXPECT_NE(::access("/tmp/forklift-in-tmp-itself.sock", F_OK), 0);  // nothing created
+  ::rmdir(dir.c_str());
+}
+
+// Real users and groups, made for the test (it runs as root on the project's machines, and
+// skips, saying so, elsewhere): a connecting group all are in, an operator, a reader, and one
+// in neither; a user outside the socket's group cannot connect at all.
+class PeerCredentials : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    if (::geteuid() != 0) GTEST_SKIP() << "needs root to create users and groups";
+    tag_ = std::to_string(::getpid() % 100000);
+    for (const char* g : {"flcn", "flop", "flro"}) {
+      ASSERT_EQ(run("groupadd " + std::string(g) + tag_), 0) << "groupadd " << g;
+    }
+    ASSERT_EQ(run(useradd("flop", "-g flcn" + tag_ + " -G flop" + tag_)), 0);
+    ASSERT_EQ(run(useradd("flro", "-g flcn" + tag_ + " -G flro" + tag_)), 0);
+    ASSERT_EQ(run(useradd("flno", "-g flcn" + tag_)), 0);
+    ASSERT_EQ(run(useradd("flout", "-g nogroup")), 0);
+    created_ = true;
+  }
+  void TearDown() override {
+    if (tag_.empty()) return;
+    for (const char* u : {"flop", "flro", "flno", "flout"})
+      (void)run("userdel " + std::string(u) + tag_);
+    for (const char* g : {"flcn", "flop", "flro"}) (void)run("groupdel " + std::string(g) + tag_);
+  }
+  static int run(const std::string& command) {
+    return std::system((command + " >/dev/null 2>&1").c_str());
+  }
+  std::string useradd(const char* name, const std::string& groups) const {
+    return "useradd -M -N -s /usr/sbin/nologin " + groups + " " + name + tag_;
+  }
+  gid_t gid(const char* name) const { return ::getgrnam((name + tag_).c_str())->gr_gid; }
+
+  // As user `name`: connect to `path`, send `requests`, and return what came back ("connect
+  // failed" when the socket's permissions kept it out).
+  std::string as_user(const char* name, const std::string& path, const std::string& requests,
+                      int replies) const {
+    const passwd* pw = ::getpwnam((name + tag_).c_str());
+    if (pw == nullptr) return "no such user";
+    const uid_t uid = pw->pw_uid;
+    const gid_t primary = pw->pw_gid;
+    std::vector<gid_t> groups(32);
+    int n = static_cast<int>(groups.size());
+    ::getgrouplist(pw->pw_name, primary, groups.data(), &n);
+    groups.resize(static_cast<std::size_t>(std::max(n, 0)));
+    sockaddr_un addr{};
+    addr.sun_family = AF_UNIX;
+    std::snprintf(addr.sun_path, sizeof(addr.sun_path), "%s", path.c_str());
+    int out[2];
+    if (::pipe(out) != 0) return "pipe failed";
+    const pid_t child = ::fork();
+    if (child == 0) {
+      // Only system calls from here: the parent has threads.
+      ::close(out[0]);
+      if (::setgroups(groups.size(), groups.data()) != 0 || ::setgid(primary) != 0 ||
+          ::setuid(uid) != 0) {
+        ::_exit(3);
+      }
+      const int fd = ::socket(AF_UNIX, SOCK_STREAM, 0);
+      if (::connect(fd, reinterpret_cast<sockaddr*>(&addr), sizeof(addr)) != 0) {
+        (void)!::write(out[1], "connect failed", 14);
+        ::_exit(0);
+      }
+      (void)!::write(fd, requests.data(), requests.size());
+      char buf[4096];
+      int lines = 0;
+      while (lines < replies) {
+        const ssize_t got = ::read(fd, buf, sizeof(buf));
+        if (got <= 0) break;
+        for (ssize_t i = 0; i < got; ++i) lines += buf[i] == '\n' ? 1 : 0;
+        (void)!::write(out[1], buf, static_cast<std::size_t>(got));
+      }
+      ::_exit(0);
+    }
+    ::close(out[1]);
+    std::string text;
+    char buf[4096];
+    ssize_t got;
+    while ((got = ::read(out[0], buf, sizeof(buf))) > 0)
+      text.append(buf, static_cast<std::size_t>(got));
+    ::close(out[0]);
+    int status = 0;
+    ::waitpid(child, &status, 0);
+    return text;
+  }
+
+  std::string tag_;
+  bool created_ = false;
+};
+
+TEST_F(PeerCredentials, OperatorsMoveReadersReadOthersGetNothing) {
+  CommandServerAccess access;
+  access.operator_gid = gid("flop");
+  access.read_only_gid = gid("flro");
+  access.socket_gid = gid("flcn");
+  const std::string path = temp_socket("peers");
+  CommandServer server(path, 0660, ok_handler, {}, access);
+  struct stat st {};
+  ASSERT_EQ(::stat(path.c_str(), &st), 0);
+  EXPECT_EQ(st.st_gid, gid("flcn"));
+  EXPECT_EQ(st.st_mode & 0777, 0660U);
+
+  const std::string both = "{\"cmd\":\"status\"}\n{\"cmd\":\"jog\"}\n";
+  const auto lines = [](const std::string& text) {
+    std::vector<nlohmann::json> out;
+    std::size_t start = 0;
+    for (std::size_t nl; (nl = text.find('\n', start)) != std::string::npos; start = nl + 1) {
+      out.push_back(nlohmann::json::parse(text.substr(start, nl - start)));
+    }
+    return out;
+  };
+  const auto op = lines(as_user("flop", path, both, 2));
+  ASSERT_EQ(op.size(), 2U);
+  EXPECT_EQ(op[0]["ok"], true);
+  EXPECT_EQ(op[1]["ok"], true);  // the operator may jog
+
+  const uid_t reader = ::getpwnam(("flro" + tag_).c_str())->pw_uid;
+  const auto ro = lines(as_user("flro", path, both, 2));
+  ASSERT_EQ(ro.size(), 2U);
+  EXPECT_EQ(ro[0]["ok"], true);
+  EXPECT_EQ(ro[1]["ok"], false);
+  EXPECT_EQ(ro[1]["error"], "permission denied: 'jog' needs the operator group (uid " +
+                                std::to_string(reader) + " may only read status)");
+
+  const uid_t nobody = ::getpwnam(("flno" + tag_).c_str())->pw_uid;
+  const auto no = lines(as_user("flno", path, both, 2));
+  ASSERT_EQ(no.size(), 2U);
+  EXPECT_EQ(no[0]["error"], "permission denied: uid " + std::to_string(nobody) +
+                                " is in neither the operator nor the read-only group");
+  EXPECT_EQ(no[1]["ok"], false);
+  EXPECT_EQ(server.requests_denied(), 3U);
+
+  EXPECT_EQ(as_user("flout", path, both, 2), "connect failed");  // not in the socket's group
+  EXPECT_EQ(server.requests_served(), 6U);
+}
+
 TEST(CommandServer, RefusesToReplaceANonSocket) {
   const std::string path = temp_socket("file");
   { std::ofstream(path) << "precious"; }
@@ -312,7 +493,7 @@ TEST(CommandServer, DefaultPathFollowsTheEnvironment) {
   ::unsetenv("XDG_RUNTIME_DIR");
   if (::access("/run/forkliftd", F_OK) != 0) {
     EXPECT_EQ(default_socket_path(SocketSide::kServer),
-              "/tmp/forkliftd-" + std::to_string(::getuid()) + ".sock");
+              "/tmp/forkliftd-" + std::to_string(::getuid()) + "/forkliftd.sock");
   }
 }
 

@@ -26,6 +26,8 @@ TEST(Config, MinimalFileGetsDefaults) {
   EXPECT_EQ(c.loop.realtime_priority, 0);
   EXPECT_FALSE(c.loop.lock_memory);
   EXPECT_EQ(c.command_server.socket, "auto");
+  EXPECT_EQ(c.command_server.operator_group, "forkliftd");
+  EXPECT_EQ(c.command_server.read_only_group, "");
   EXPECT_EQ(c.command_server.mode, 0660U);
   EXPECT_DOUBLE_EQ(c.vehicle.feedback_timeout_s, 0.02);  // two wheel-report periods
   EXPECT_DOUBLE_EQ(c.vehicle.state_timeout_s, 0.1);
@@ -42,6 +44,8 @@ level = "debug"
 [command_server]
 socket = "/tmp/x.sock"
 mode = 0o600
+operator_group = "drivers"
+read_only_group = "viewers"
 [vehicle]
 can = "socketcan:can0"
 wheelbase_m = 1.7
@@ -61,6 +65,8 @@ max_duration_s = 10
   EXPECT_EQ(c.log.level, "debug");
   EXPECT_EQ(c.command_server.socket, "/tmp/x.sock");
   EXPECT_EQ(c.command_server.mode, 0600U);
+  EXPECT_EQ(c.command_server.operator_group, "drivers");
+  EXPECT_EQ(c.command_server.read_only_group, "viewers");
   EXPECT_EQ(c.vehicle.can, "socketcan:can0");
   EXPECT_DOUBLE_EQ(c.vehicle.wheelbase_m, 1.7);
   EXPECT_DOUBLE_EQ(c.vehicle.feedback_timeout_s, 0.2);
@@ -116,6 +122,13 @@ TEST(Config, ValuesOutOfRange) {
             "\"socketcan:IFACE\"");
   EXPECT_EQ(error_of("[vehicle]\ncan = \"sim:truck\"\nfeedback_timeout_s = -1.0\n"),
             "test.toml:3:22: error: 'vehicle.feedback_timeout_s' must be > 0");
+  // Anyone who may open the socket may try to move the truck: others get nothing.
+  EXPECT_EQ(error_of("[command_server]\nmode = 0o666\n[vehicle]\ncan = \"sim:truck\"\n"),
+            "test.toml:2:8: error: 'command_server.mode' = 0o666 gives more than 0o660 (read and "
+            "write for the daemon's user and the socket's group, nothing for others)");
+  EXPECT_EQ(error_of("[command_server]\nmode = 0o4660\n[vehicle]\ncan = \"sim:truck\"\n"),
+            "test.toml:2:8: error: 'command_server.mode' = 0o4660 gives more than 0o660 (read and "
+            "write for the daemon's user and the socket's group, nothing for others)");
 }
 
 TEST(Config, LidarsAndScenario) {
