@@ -3,9 +3,11 @@
 #include <fmt/format.h>
 #include <toml++/toml.h>
 
+#include <filesystem>
 #include <fstream>
 #include <set>
 #include <sstream>
+#include <utility>
 
 #include "hal/linux/gpiod_lines.hpp"
 #include "hal/linux/modbus_client_libmodbus.hpp"
@@ -26,6 +28,9 @@ geometry::Mount default_mount(std::string_view name) {
 }
 
 namespace {
+
+constexpr std::size_t kMaxStringValue = 4096;        // a URL, a path, a group name
+constexpr std::uintmax_t kMaxConfigBytes = 1 << 20;  // the shipped files are a few kilobytes
 
 // One TOML table being read into a struct. Remembers which keys were read so that anything left
 // over is reported as unknown (a typo must not silently fall back to a default).
@@ -50,13 +55,24 @@ class TableReader {
     read(key, out);
   }
 
-  // Positive, finite values (rates, timeouts, limits).
-  void read_positive(const char* key, double& out) {
-    read(key, out);
-    if (const toml::node* node = table_.get(key); node != nullptr && !(out > 0.0)) {
-      fail(node->source(), fmt::format("'{}' must be > 0", qualified(key)));
+  // A number a truck can have: within [lo, hi], or (lo, hi] when `lo_open` (rates, timeouts and
+  // limits that must not be 0). Infinity and NaN are outside every range.
+  template <typename T>
+  void read_in(const char* key, T& out, T lo, T hi, bool lo_open = false) {
+    // Integers are read wide and checked before they are narrowed to the field's type.
+    using Wide = std::conditional_t<std::is_integral_v<T>, std::int64_t, T>;
+    Wide value = out;
+    read(key, value);
+    const toml::node* node = table_.get(key);
+    if (node == nullptr) return;
+    const bool above = lo_open ? value > Wide{lo} : value >= Wide{lo};
+    if (!(above && value <= Wide{hi})) {
+      fail(node->source(), fmt::format("'{}' = {} must be in {}{}, {}]", qualified(key), value,
+                                       lo_open ? '(' : '[', lo, hi));
     }
+    out = static_cast<T>(value);
   }
+  void read_positive(const char* key, double& out, double hi) { read_in(key, out, 0.0, hi, true); }
 
   [[nodiscard]] const toml::node* node(const char* key) const { return table_.get(key); }
   // Marks a key as known without reading it (sub-tables read by their own TableReader).
@@ -86,7 +102,14 @@ class TableReader {
       if (auto v = node.value_exact<bool>()) return *v;
       type_error(node, key, "a boolean");
     } else if constexpr (std::is_same_v<T, std::string>) {
-      if (auto v = node.value_exact<std::string>()) return *v;
+      if (auto v = node.value_exact<std::string>()) {
+        // Error messages quote values: a huge one is refused without being echoed.
+        if (v->size() > kMaxStringValue) {
+          fail(node.source(), fmt::format("'{}' is {} characters long (at most {})", qualified(key),
+                                          v->size(), kMaxStringValue));
+        }
+        return *v;
+      }
       type_error(node, key, "a string");
     } else if constexpr (std::is_same_v<T, double>) {
       if (node.is_floating_point() || node.is_integer()) return *node.value<double>();
@@ -94,8 +117,7 @@ class TableReader {
     } else if constexpr (std::is_integral_v<T>) {
       auto v = node.value_exact<std::int64_t>();
       if (!v) type_error(node, key, "an integer");
-      if (*v < static_cast<std::int64_t>(std::numeric_limits<T>::min()) ||
-          static_cast<std::uint64_t>(*v) > std::numeric_limits<T>::max()) {
+      if (!std::in_range<T>(*v)) {
         fail(node.source(), fmt::format("'{}' = {} is out of range", qualified(key), *v));
       }
       return static_cast<T>(*v);
@@ -194,14 +216,10 @@ void read_gpio(TableReader& top, const std::string& path, GpioSection& out) {
   }
   out.estop_closed_reads_low = read_choice(gpio, "estop_closed_reads", "high", {"high", "low"},
                                            "gpio.estop_closed_reads") == "low";
-  gpio.read("estop_release_s", out.estop_release_s);
-  if (const toml::node* n = gpio.node("estop_release_s");
-      n != nullptr && !(out.estop_release_s >= 0.0 && out.estop_release_s <= 2.0)) {
-    gpio.fail(n->source(), "'gpio.estop_release_s' must be in [0, 2] s");
-  }
+  gpio.read_in("estop_release_s", out.estop_release_s, 0.0, 2.0);
   out.relay_pulsed =
       read_choice(gpio, "relay_mode", "pulsed", {"pulsed", "level"}, "gpio.relay_mode") == "pulsed";
-  gpio.read_positive("horn_s", out.horn_s);
+  gpio.read_positive("horn_s", out.horn_s, 10.0);
   gpio.reject_unknown();
 }
 
@@ -220,28 +238,38 @@ void read_mast_sensor(TableReader& top, const std::string& path, MastSensorSecti
     }
   }
   mast_sensor::PollerConfig& p = out.poller;
-  mast.read_positive("rate_hz", p.rate_hz);
-  mast.read("attempts", p.attempts);
-  mast.read_positive("stale_s", out.stale_s);
+  mast.read_positive("rate_hz", p.rate_hz, 200.0);
+  mast.read_in("attempts", p.attempts, decltype(p.attempts){1}, decltype(p.attempts){10});
+  mast.read_positive("stale_s", out.stale_s, 10.0);
+  // The staleness watch must outlast one poll, or every reading is stale before the next.
+  if (out.stale_s <= 1.0 / p.rate_hz) {
+    const toml::node* n =
+        mast.node("stale_s") != nullptr ? mast.node("stale_s") : mast.node("rate_hz");
+    mast.fail(n->source(), fmt::format("'mast_sensor.stale_s' = {} is not longer than one poll "
+                                       "({} s at 'mast_sensor.rate_hz' = {})",
+                                       out.stale_s, 1.0 / p.rate_hz, p.rate_hz));
+  }
 
   TableReader regs(section(mast, "registers"), "mast_sensor.registers", path);
   p.map.kind = read_choice(regs, "kind", "input", {"input", "holding"},
                            "mast_sensor.registers.kind") == "input"
                    ? mast_sensor::RegisterKind::kInput
                    : mast_sensor::RegisterKind::kHolding;
-  regs.read("first", p.map.first);
-  regs.read("count", p.map.count);
-  regs.read("lift_height", p.map.lift_height);
-  regs.read("tilt", p.map.tilt);
-  regs.read("load_pressure", p.map.load_pressure);
-  regs.read("status", p.map.status);
-  regs.read_positive("pressure_bar_per_count", p.map.pressure_bar_per_count);
+  regs.read_in("first", p.map.first, decltype(p.map.first){0}, decltype(p.map.first){65535});
+  regs.read_in("count", p.map.count, decltype(p.map.count){1}, decltype(p.map.count){125});
+  regs.read_in("lift_height", p.map.lift_height, decltype(p.map.lift_height){0},
+               decltype(p.map.lift_height){124});
+  regs.read_in("tilt", p.map.tilt, decltype(p.map.tilt){0}, decltype(p.map.tilt){124});
+  regs.read_in("load_pressure", p.map.load_pressure, decltype(p.map.load_pressure){0},
+               decltype(p.map.load_pressure){124});
+  regs.read_in("status", p.map.status, decltype(p.map.status){0}, decltype(p.map.status){124});
+  regs.read_positive("pressure_bar_per_count", p.map.pressure_bar_per_count, 100.0);
   regs.reject_unknown();
 
   TableReader cal(section(mast, "calibration"), "mast_sensor.calibration", path);
-  cal.read_positive("piston_area_m2", p.calibration.piston_area_m2);
-  cal.read("tare_pressure_bar", p.calibration.tare_pressure_bar);
-  cal.read_positive("force_ratio", p.calibration.force_ratio);
+  cal.read_positive("piston_area_m2", p.calibration.piston_area_m2, 1.0);
+  cal.read_in("tare_pressure_bar", p.calibration.tare_pressure_bar, 0.0, 500.0);
+  cal.read_positive("force_ratio", p.calibration.force_ratio, 10.0);
   cal.reject_unknown();
   mast.reject_unknown();
 
@@ -271,14 +299,8 @@ Config parse_config(const std::string& text, const std::string& path) {
   TableReader top(root, "", path);
 
   TableReader loop(section(top, "loop"), "loop", path);
-  loop.read_positive("rate_hz", config.loop.rate_hz);
-  if (config.loop.rate_hz > 10000.0) {
-    loop.fail(loop.node("rate_hz")->source(), "'loop.rate_hz' must be <= 10000");
-  }
-  loop.read("realtime_priority", config.loop.realtime_priority);
-  if (config.loop.realtime_priority < 0 || config.loop.realtime_priority > 99) {
-    loop.fail(loop.node("realtime_priority")->source(), "'loop.realtime_priority' must be 0..99");
-  }
+  loop.read_in("rate_hz", config.loop.rate_hz, 10.0, 2000.0);
+  loop.read_in("realtime_priority", config.loop.realtime_priority, 0, 99);
   loop.read("cpu_affinity", config.loop.cpu_affinity);
   loop.read("lock_memory", config.loop.lock_memory);
   loop.reject_unknown();
@@ -321,27 +343,25 @@ Config parse_config(const std::string& text, const std::string& path) {
   if (config.vehicle.can == "socketcan:") {
     vehicle.fail(vehicle.node("can")->source(), "'vehicle.can' names no interface");
   }
-  vehicle.read_positive("wheelbase_m", config.vehicle.wheelbase_m);
-  vehicle.read("heel_offset_m", config.vehicle.heel_offset_m);
-  vehicle.read_positive("feedback_timeout_s", config.vehicle.feedback_timeout_s);
-  vehicle.read_positive("state_timeout_s", config.vehicle.state_timeout_s);
-  vehicle.read_positive("max_speed_mps", config.vehicle.max_speed_mps);
-  vehicle.read_positive("max_steer_deg", config.vehicle.max_steer_deg);
-  vehicle.read_positive("max_lift_mps", config.vehicle.max_lift_mps);
-  vehicle.read_positive("max_tilt_deg", config.vehicle.max_tilt_deg);
-  vehicle.read_positive("stop_decel_mps2", config.vehicle.stop_decel_mps2);
-  vehicle.read_positive("shutdown_timeout_s", config.vehicle.shutdown_timeout_s);
-  vehicle.read("encoder_counts_per_m", config.vehicle.encoder_counts_per_m);
-  if (config.vehicle.encoder_counts_per_m < 0.0) {
-    vehicle.fail(vehicle.node("encoder_counts_per_m")->source(),
-                 "'vehicle.encoder_counts_per_m' must be >= 0 (0: odometry from the speed)");
-  }
+  vehicle.read_in("wheelbase_m", config.vehicle.wheelbase_m, 0.5, 5.0);
+  vehicle.read_in("heel_offset_m", config.vehicle.heel_offset_m, 0.0, 3.0);
+  // Longer than the period of the report each watches (WheelReport 10 ms, SystemState 50 ms):
+  // a shorter one would stop the truck between two good reports.
+  vehicle.read_in("feedback_timeout_s", config.vehicle.feedback_timeout_s, 0.01, 1.0, true);
+  vehicle.read_in("state_timeout_s", config.vehicle.state_timeout_s, 0.05, 2.0, true);
+  vehicle.read_positive("max_speed_mps", config.vehicle.max_speed_mps, 3.0);
+  vehicle.read_positive("max_steer_deg", config.vehicle.max_steer_deg, 90.0);
+  vehicle.read_positive("max_lift_mps", config.vehicle.max_lift_mps, 1.0);
+  vehicle.read_positive("max_tilt_deg", config.vehicle.max_tilt_deg, 15.0);
+  vehicle.read_positive("stop_decel_mps2", config.vehicle.stop_decel_mps2, 5.0);
+  vehicle.read_positive("shutdown_timeout_s", config.vehicle.shutdown_timeout_s, 60.0);
+  vehicle.read_in("encoder_counts_per_m", config.vehicle.encoder_counts_per_m, 0.0, 1e6);
   vehicle.read("use_gyro", config.vehicle.use_gyro);
   vehicle.reject_unknown();
 
   TableReader sim(section(top, "sim_truck"), "sim_truck", path);
   sim.read("seed", config.sim_truck.seed);
-  sim.read_positive("rate_hz", config.sim_truck.rate_hz);
+  sim.read_in("rate_hz", config.sim_truck.rate_hz, 100.0, 2000.0);
   sim.reject_unknown();
 
   TableReader sim_world(section(top, "sim"), "sim", path);
@@ -376,12 +396,12 @@ Config parse_config(const std::string& text, const std::string& path) {
     constexpr double kDeg = 3.14159265358979323846 / 180.0;
     double roll = l.mount.roll_rad / kDeg, pitch = l.mount.pitch_rad / kDeg,
            yaw = l.mount.yaw_rad / kDeg;
-    one.read("mount_x_m", l.mount.x_m);
-    one.read("mount_y_m", l.mount.y_m);
-    one.read("mount_z_m", l.mount.z_m);
-    one.read("mount_roll_deg", roll);
-    one.read("mount_pitch_deg", pitch);
-    one.read("mount_yaw_deg", yaw);
+    one.read_in("mount_x_m", l.mount.x_m, -5.0, 5.0);
+    one.read_in("mount_y_m", l.mount.y_m, -5.0, 5.0);
+    one.read_in("mount_z_m", l.mount.z_m, -5.0, 5.0);
+    one.read_in("mount_roll_deg", roll, -180.0, 180.0);
+    one.read_in("mount_pitch_deg", pitch, -180.0, 180.0);
+    one.read_in("mount_yaw_deg", yaw, -180.0, 180.0);
     l.mount.roll_rad = roll * kDeg;
     l.mount.pitch_rad = pitch * kDeg;
     l.mount.yaw_rad = yaw * kDeg;
@@ -394,8 +414,17 @@ Config parse_config(const std::string& text, const std::string& path) {
   read_mast_sensor(top, path, config.mast_sensor);
 
   TableReader bench(section(top, "bench"), "bench", path);
-  bench.read_positive("default_duration_s", config.bench.default_duration_s);
-  bench.read_positive("max_duration_s", config.bench.max_duration_s);
+  bench.read_positive("default_duration_s", config.bench.default_duration_s, 60.0);
+  bench.read_positive("max_duration_s", config.bench.max_duration_s, 60.0);
+  if (config.bench.default_duration_s > config.bench.max_duration_s) {
+    const toml::node* n = bench.node("default_duration_s") != nullptr
+                              ? bench.node("default_duration_s")
+                              : bench.node("max_duration_s");
+    bench.fail(n->source(),
+               fmt::format("'bench.default_duration_s' = {} is longer than 'bench.max_duration_s' "
+                           "= {}: every jog without --for would be refused",
+                           config.bench.default_duration_s, config.bench.max_duration_s));
+  }
   bench.reject_unknown();
 
   TableReader mission(section(top, "mission"), "mission", path);
@@ -405,11 +434,22 @@ Config parse_config(const std::string& text, const std::string& path) {
                  fmt::format("'mission.controller' = \"{}\": expected \"steering-law\" or \"mpc\"",
                              config.mission.controller));
   }
-  mission.read_positive("travel_speed_mps", config.mission.travel_speed_mps);
-  mission.read_positive("approach_speed_mps", config.mission.approach_speed_mps);
-  mission.read_positive("insertion_speed_mps", config.mission.insertion_speed_mps);
-  mission.read_positive("tine_length_m", config.mission.tine_length_m);
-  mission.read_positive("nominal_bed_height_m", config.mission.nominal_bed_height_m);
+  mission.read_positive("travel_speed_mps", config.mission.travel_speed_mps, 3.0);
+  mission.read_positive("approach_speed_mps", config.mission.approach_speed_mps, 3.0);
+  mission.read_positive("insertion_speed_mps", config.mission.insertion_speed_mps, 3.0);
+  // Slower as the tines near the pallet: insertion <= approach <= travel.
+  const auto ordered = [&](const char* slow, double slow_v, const char* fast, double fast_v) {
+    if (slow_v <= fast_v) return;
+    const toml::node* n = mission.node(slow) != nullptr ? mission.node(slow) : mission.node(fast);
+    mission.fail(n->source(), fmt::format("'mission.{}' = {} is faster than 'mission.{}' = {}",
+                                          slow, slow_v, fast, fast_v));
+  };
+  ordered("insertion_speed_mps", config.mission.insertion_speed_mps, "approach_speed_mps",
+          config.mission.approach_speed_mps);
+  ordered("approach_speed_mps", config.mission.approach_speed_mps, "travel_speed_mps",
+          config.mission.travel_speed_mps);
+  mission.read_in("tine_length_m", config.mission.tine_length_m, 0.5, 3.0);
+  mission.read_in("nominal_bed_height_m", config.mission.nominal_bed_height_m, 0.3, 2.0);
   mission.reject_unknown();
 
   top.reject_unknown();
@@ -417,6 +457,18 @@ Config parse_config(const std::string& text, const std::string& path) {
 }
 
 Config load_config(const std::string& path) {
+  std::error_code ec;
+  const auto status = std::filesystem::status(path, ec);
+  if (std::filesystem::is_directory(status)) {
+    throw ConfigError(path, 1, 1, "is a directory, not a configuration file");
+  }
+  if (std::filesystem::exists(status) && !std::filesystem::is_regular_file(status)) {
+    throw ConfigError(path, 1, 1, "is not a regular file");
+  }
+  if (const auto size = std::filesystem::file_size(path, ec); !ec && size > kMaxConfigBytes) {
+    throw ConfigError(path, 1, 1,
+                      fmt::format("is {} bytes, more than a configuration may be (1 MiB)", size));
+  }
   std::ifstream in(path);
   if (!in) throw ConfigError(path, 1, 1, "cannot open the configuration file");
   std::stringstream buffer;

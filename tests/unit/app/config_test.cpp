@@ -1,8 +1,13 @@
 #include "app/config.hpp"
 
+#include <fmt/format.h>
 #include <gtest/gtest.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 #include <fstream>
+#include <regex>
+#include <sstream>
 
 namespace forklift::app {
 namespace {
@@ -109,9 +114,9 @@ TEST(Config, SyntaxErrorNamesFileLineColumn) {
 
 TEST(Config, ValuesOutOfRange) {
   EXPECT_EQ(error_of("[loop]\nrate_hz = 0\n[vehicle]\ncan = \"sim:truck\"\n"),
-            "test.toml:2:11: error: 'loop.rate_hz' must be > 0");
+            "test.toml:2:11: error: 'loop.rate_hz' = 0 must be in [10, 2000]");
   EXPECT_EQ(error_of("[loop]\nrealtime_priority = 120\n[vehicle]\ncan = \"sim:truck\"\n"),
-            "test.toml:2:21: error: 'loop.realtime_priority' must be 0..99");
+            "test.toml:2:21: error: 'loop.realtime_priority' = 120 must be in [0, 99]");
   EXPECT_EQ(error_of("[loop]\ncpu_affinity = [0, -1]\n[vehicle]\ncan = \"sim:truck\"\n"),
             "test.toml:2:20: error: 'loop.cpu_affinity' must hold CPU numbers (0..4095)");
   EXPECT_EQ(error_of("[log]\nlevel = \"loud\"\n[vehicle]\ncan = \"sim:truck\"\n"),
@@ -121,7 +126,7 @@ TEST(Config, ValuesOutOfRange) {
             "test.toml:2:7: error: 'vehicle.can' = \"tcp://1.2.3.4\": expected \"sim:truck\" or "
             "\"socketcan:IFACE\"");
   EXPECT_EQ(error_of("[vehicle]\ncan = \"sim:truck\"\nfeedback_timeout_s = -1.0\n"),
-            "test.toml:3:22: error: 'vehicle.feedback_timeout_s' must be > 0");
+            "test.toml:3:22: error: 'vehicle.feedback_timeout_s' = -1 must be in (0.01, 1]");
   // Anyone who may open the socket may try to move the truck: others get nothing.
   EXPECT_EQ(error_of("[command_server]\nmode = 0o666\n[vehicle]\ncan = \"sim:truck\"\n"),
             "test.toml:2:8: error: 'command_server.mode' = 0o666 gives more than 0o660 (read and "
@@ -215,7 +220,7 @@ horn_s = 1.5
       error_of(head + "estop = \"sim:estop\"\nrelay = \"sim:relay\"\nrelay_mode = \"blink\"\n"),
       "test.toml:6:14: error: 'gpio.relay_mode' = \"blink\" is not one of pulsed, level");
   EXPECT_EQ(error_of(head + "estop = \"sim:estop\"\nrelay = \"sim:relay\"\nestop_release_s = 5\n"),
-            "test.toml:6:19: error: 'gpio.estop_release_s' must be in [0, 2] s");
+            "test.toml:6:19: error: 'gpio.estop_release_s' = 5 must be in [0, 2]");
   EXPECT_EQ(error_of(head + "estop = \"sim:estop\"\nrelay = \"sim:relay\"\nsiren = \"x\"\n"),
             "test.toml:6:1: error: unknown key 'gpio.siren'");
 }
@@ -260,7 +265,7 @@ tare_pressure_bar = 12.5
   EXPECT_EQ(error_of(head + "url = \"sim:mast\"\n[mast_sensor.registers]\ncount = 2\nstatus = 3\n"),
             "test.toml:5:1: error: [mast_sensor]: mast sensor register offset outside the block");
   EXPECT_EQ(error_of(head + "url = \"sim:mast\"\nrate_hz = 0\n"),
-            "test.toml:5:11: error: 'mast_sensor.rate_hz' must be > 0");
+            "test.toml:5:11: error: 'mast_sensor.rate_hz' = 0 must be in (0, 200]");
   EXPECT_EQ(error_of(head + "url = \"sim:mast\"\n[mast_sensor.registers]\nkind = \"coil\"\n"),
             "test.toml:6:8: error: 'mast_sensor.registers.kind' = \"coil\" is not one of input, "
             "holding");
@@ -269,6 +274,128 @@ tare_pressure_bar = 12.5
 }
 
 // Every configuration file the project ships must load.
+// What switched a safety limit off or made it meaningless: infinity, absurd values, and keys
+// that contradict each other.
+TEST(Config, NonFiniteAndAbsurdLimitsAndBrokenRulesBetweenKeys) {
+  EXPECT_EQ(error_of("[vehicle]\ncan = \"sim:truck\"\nfeedback_timeout_s = inf\n"),
+            "test.toml:3:22: error: 'vehicle.feedback_timeout_s' = inf must be in (0.01, 1]");
+  EXPECT_EQ(error_of("[vehicle]\ncan = \"sim:truck\"\nmax_speed_mps = inf\n"),
+            "test.toml:3:17: error: 'vehicle.max_speed_mps' = inf must be in (0, 3]");
+  EXPECT_EQ(error_of("[vehicle]\ncan = \"sim:truck\"\nmax_speed_mps = 1000\n"),
+            "test.toml:3:17: error: 'vehicle.max_speed_mps' = 1000 must be in (0, 3]");
+  EXPECT_EQ(error_of("[vehicle]\ncan = \"sim:truck\"\nstop_decel_mps2 = nan\n"),
+            "test.toml:3:19: error: 'vehicle.stop_decel_mps2' = nan must be in (0, 5]");
+  EXPECT_EQ(error_of("[vehicle]\ncan = \"sim:truck\"\nfeedback_timeout_s = 0.005\n"),
+            "test.toml:3:22: error: 'vehicle.feedback_timeout_s' = 0.005 must be in (0.01, 1]");
+  EXPECT_EQ(error_of(std::string(kMinimal) + "[bench]\ndefault_duration_s = 40\n"),
+            "test.toml:4:22: error: 'bench.default_duration_s' = 40 is longer than "
+            "'bench.max_duration_s' = 30: every jog without --for would be refused");
+  EXPECT_EQ(error_of(std::string(kMinimal) + "[bench]\nmax_duration_s = 0.5\n"),
+            "test.toml:4:18: error: 'bench.default_duration_s' = 1 is longer than "
+            "'bench.max_duration_s' = 0.5: every jog without --for would be refused");
+  EXPECT_EQ(error_of(std::string(kMinimal) + "[mission]\ninsertion_speed_mps = 0.6\n"),
+            "test.toml:4:23: error: 'mission.insertion_speed_mps' = 0.6 is faster than "
+            "'mission.approach_speed_mps' = 0.5");
+  EXPECT_EQ(error_of(std::string(kMinimal) + "[mission]\ntravel_speed_mps = 0.3\n"),
+            "test.toml:4:20: error: 'mission.approach_speed_mps' = 0.5 is faster than "
+            "'mission.travel_speed_mps' = 0.3");
+  EXPECT_EQ(error_of(std::string(kMinimal) + "[mast_sensor]\nurl = \"sim:mast\"\nstale_s = 0.04\n"),
+            "test.toml:5:11: error: 'mast_sensor.stale_s' = 0.04 is not longer than one poll "
+            "(0.05 s at 'mast_sensor.rate_hz' = 20)");
+}
+
+TEST(Config, HugeValuesDirectoriesDevicesAndHugeFilesAreRefusedShortly) {
+  const std::string huge(50 * 1024 * 1024, 'x');
+  const std::string message = error_of("[vehicle]\ncan = \"" + huge + "\"\n");
+  EXPECT_EQ(message,
+            "test.toml:2:7: error: 'vehicle.can' is 52428800 characters long (at most 4096)");
+
+  const std::string dir = "/tmp/forklift-config-test-" + std::to_string(::getpid());
+  ::mkdir(dir.c_str(), 0700);
+  const auto load_error = [](const std::string& path) -> std::string {
+    try {
+      (void)load_config(path);
+    } catch (const ConfigError& e) {
+      return e.what();
+    }
+    return "";
+  };
+  EXPECT_EQ(load_error(dir), dir + ":1:1: error: is a directory, not a configuration file");
+  EXPECT_EQ(load_error("/dev/null"), "/dev/null:1:1: error: is not a regular file");
+  const std::string big = dir + "/big.toml";
+  {
+    std::ofstream out(big);
+    out << kMinimal;
+    for (int i = 0; i < 41000; ++i) out << "# padding padding padding\n";
+  }
+  EXPECT_EQ(load_error(big), big +
+                                 ":1:1: error: is 1066028 bytes, more than a configuration may "
+                                 "be (1 MiB)");
+  ::unlink(big.c_str());
+  ::rmdir(dir.c_str());
+}
+
+// The README's configuration table states each numeric key's range; the loader must hold the
+// same: the bounds accepted (or the open one refused), one past them refused with the range in
+// the message, infinity refused.
+TEST(Config, EveryRangeInTheReadmeIsTheLoaders) {
+  std::ifstream in(std::string(FORKLIFT_SOURCE_DIR) + "/README.md");
+  ASSERT_TRUE(in);
+  std::stringstream text;
+  text << in.rdbuf();
+  const std::string readme = text.str();
+  const auto start = readme.find("## Configuration files");
+  ASSERT_NE(start, std::string::npos);
+  const std::string section = readme.substr(start, readme.find("\n## ", start + 1) - start);
+  // A table name (`[vehicle]`) switches the table; a key with a range is checked in it.
+  const std::regex token(
+      R"(`\[([a-z_.]+)\]`|`([a-z_0-9]+)` \([^`]*?range ([\[(])(-?[0-9.]+), (-?[0-9.]+)\])");
+  std::string table;
+  int checked = 0;
+  for (auto it = std::sregex_iterator(section.begin(), section.end(), token);
+       it != std::sregex_iterator(); ++it) {
+    const std::smatch& m = *it;
+    if (m[1].matched) {
+      table = m[1];
+      continue;
+    }
+    const std::string key = m[2];
+    const bool open = m[3] == "(";
+    const double lo = std::stod(m[4]);
+    const double hi = std::stod(m[5]);
+    const std::string name = table + "." + key;
+    const auto config_with = [&](const std::string& value) {
+      std::string t = "[vehicle]\ncan = \"sim:truck\"\n";
+      const std::string line = key + " = " + value + "\n";
+      if (table == "vehicle") return t + line;
+      if (table.rfind("lidar.", 0) == 0)
+        return t + "[" + table + "]\nurl = \"sim:" + table.substr(6) + "\"\n" + line;
+      if (table == "gpio")
+        return t + "[gpio]\nestop = \"sim:estop\"\nrelay = \"sim:relay\"\n" + line;
+      if (table == "mast_sensor") return t + "[mast_sensor]\nurl = \"sim:mast\"\n" + line;
+      if (table.rfind("mast_sensor.", 0) == 0) {
+        return t + "[mast_sensor]\nurl = \"sim:mast\"\n[" + table + "]\n" + line;
+      }
+      return t + "[" + table + "]\n" + line;
+    };
+    const std::string range_error =
+        fmt::format("'{}' = {} must be in {}{}, {}]", name, hi + 1, open ? '(' : '[', lo, hi);
+    const auto range_refused = [&](double v) {
+      return error_of(config_with(fmt::format("{}", v)))
+                 .find(fmt::format("'{}' = {} must be in", name, v)) != std::string::npos;
+    };
+    EXPECT_FALSE(range_refused(hi))
+        << name << " = " << hi << ": " << error_of(config_with(fmt::format("{}", hi)));
+    EXPECT_EQ(range_refused(lo), open) << name << " = " << lo;
+    EXPECT_TRUE(range_refused(lo - 1)) << name << " = " << lo - 1;
+    EXPECT_NE(error_of(config_with(fmt::format("{}", hi + 1))).find(range_error), std::string::npos)
+        << name << ": " << error_of(config_with(fmt::format("{}", hi + 1)));
+    EXPECT_NE(error_of(config_with("inf")).find("'" + name + "'"), std::string::npos) << name;
+    ++checked;
+  }
+  EXPECT_GE(checked, 40);  // every numeric key of the table, not a few the pattern happened on
+}
+
 TEST(Config, ShippedFilesLoad) {
   const std::string source = FORKLIFT_SOURCE_DIR;
   for (const char* name : {"sim.toml", "bench.toml", "forkliftd.toml"}) {
@@ -319,10 +446,9 @@ TEST(Config, MissionErrorsNameFileLineColumn) {
             "test.toml:4:14: error: 'mission.controller' = \"pid\": expected \"steering-law\" or "
             "\"mpc\"");
   EXPECT_EQ(error_of("[vehicle]\ncan = \"sim:truck\"\n[mission]\ninsertion_speed_mps = 0\n"),
-            "test.toml:4:23: error: 'mission.insertion_speed_mps' must be > 0");
+            "test.toml:4:23: error: 'mission.insertion_speed_mps' = 0 must be in (0, 3]");
   EXPECT_EQ(error_of("[vehicle]\ncan = \"sim:truck\"\nencoder_counts_per_m = -1\n"),
-            "test.toml:3:24: error: 'vehicle.encoder_counts_per_m' must be >= 0 (0: odometry "
-            "from the speed)");
+            "test.toml:3:24: error: 'vehicle.encoder_counts_per_m' = -1 must be in [0, 1000000]");
   EXPECT_EQ(error_of("[vehicle]\ncan = \"sim:truck\"\n[mission]\nspeed = 1\n"),
             "test.toml:4:1: error: unknown key 'mission.speed'");
 }
