@@ -3,12 +3,12 @@
 #include <fmt/format.h>
 #include <toml++/toml.h>
 
-#include <filesystem>
 #include <fstream>
 #include <set>
 #include <sstream>
 #include <utility>
 
+#include "hal/input_file.hpp"
 #include "hal/linux/gpiod_lines.hpp"
 #include "hal/linux/modbus_client_libmodbus.hpp"
 
@@ -457,17 +457,8 @@ Config parse_config(const std::string& text, const std::string& path) {
 }
 
 Config load_config(const std::string& path) {
-  std::error_code ec;
-  const auto status = std::filesystem::status(path, ec);
-  if (std::filesystem::is_directory(status)) {
-    throw ConfigError(path, 1, 1, "is a directory, not a configuration file");
-  }
-  if (std::filesystem::exists(status) && !std::filesystem::is_regular_file(status)) {
-    throw ConfigError(path, 1, 1, "is not a regular file");
-  }
-  if (const auto size = std::filesystem::file_size(path, ec); !ec && size > kMaxConfigBytes) {
-    throw ConfigError(path, 1, 1,
-                      fmt::format("is {} bytes, more than a configuration may be (1 MiB)", size));
+  if (auto problem = hal::input_file_problem(path, "configuration file", kMaxConfigBytes)) {
+    throw ConfigError(path, 1, 1, *problem);
   }
   std::ifstream in(path);
   if (!in) throw ConfigError(path, 1, 1, "cannot open the configuration file");

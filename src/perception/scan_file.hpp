@@ -24,6 +24,10 @@ struct ScanFile {
   [[nodiscard]] bool ok() const { return error.empty(); }
 };
 
+// What a VOI may be, whether from a flag or a scan line: finite, within 1 km of the sensor, with a
+// radius in (0, 50] m. The reason when it is not.
+std::optional<std::string> voi_error(const Voi& voi);
+
 // One JSON line (no newline) into a record; `error` receives the reason on failure.
 std::optional<ScanRecord> parse_scan_line(const std::string& line, std::string& error);
 ScanFile read_scan_file(const std::string& path);

@@ -11,6 +11,8 @@
 #include <set>
 #include <sstream>
 
+#include "hal/input_file.hpp"
+
 namespace forklift::sim {
 
 ScenarioError::ScenarioError(std::string file, std::uint32_t line, std::uint32_t column,
@@ -340,8 +342,8 @@ Scenario parse_scenario(const std::string& text, const std::string& path) {
 
   if (const toml::table* raw = sub_table(top, "mission")) {
     Table t(*raw, "mission", path);
-    s.mission.action = static_cast<MissionAction>(
-        t.choice("action", {"pickup", "place", "pickup-place"}, 0));
+    s.mission.action =
+        static_cast<MissionAction>(t.choice("action", {"pickup", "place", "pickup-place"}, 0));
     if (t.numbers("voi", s.mission.voi) && !(s.mission.voi[2] > 0.0)) {
       t.fail(raw->get("voi")->source(), "'mission.voi' radius must be > 0");
     }
@@ -411,16 +413,16 @@ Scenario parse_scenario(const std::string& text, const std::string& path) {
     t.range("side_slip_deg", r.side_slip_rad, kDegToRad);
     t.range("gyro_bias_dps", r.gyro_bias_radps, kDegToRad);
     t.range("support_offset", r.support_offset_m);
-    for (const char* key : {"truck_x", "truck_y", "truck_yaw_deg", "pallet_from_edge",
-                            "pallet_along_edge"}) {
+    for (const char* key :
+         {"truck_x", "truck_y", "truck_yaw_deg", "pallet_from_edge", "pallet_along_edge"}) {
       if (const toml::node* n = raw->get(key); n != nullptr && !s.truck) {
         t.fail(n->source(), fmt::format("'randomize.{}' needs a [truck]", key));
       }
     }
     if (!s.pallet) {
-      for (const char* key : {"pallet_x", "pallet_y", "pallet_yaw_deg", "load_height",
-                              "column_shift", "column_width_delta", "pallet_from_edge",
-                              "pallet_along_edge", "support_offset"}) {
+      for (const char* key :
+           {"pallet_x", "pallet_y", "pallet_yaw_deg", "load_height", "column_shift",
+            "column_width_delta", "pallet_from_edge", "pallet_along_edge", "support_offset"}) {
         if (const toml::node* n = raw->get(key)) {
           t.fail(n->source(), fmt::format("'randomize.{}' needs a [pallet]", key));
         }
@@ -437,6 +439,9 @@ Scenario parse_scenario(const std::string& text, const std::string& path) {
 }
 
 Scenario load_scenario(const std::string& path) {
+  if (auto problem = hal::input_file_problem(path, "scenario file", 1 << 20)) {
+    throw ScenarioError(path, 1, 1, *problem);
+  }
   std::ifstream in(path);
   if (!in) throw ScenarioError(path, 1, 1, "cannot open the scenario file");
   std::stringstream text;

@@ -173,7 +173,7 @@ TEST_F(DaemonProcess, ConfigurationErrorsExitTwoWithFileLineColumn) {
   const ProcessResult missing =
       run(std::string(FORKLIFTD_BIN) + " --config " + (dir_ / "none.toml").string());
   EXPECT_EQ(missing.exit_code, 2);
-  EXPECT_NE(missing.err.find("none.toml:1:1: error: cannot open the configuration file"),
+  EXPECT_NE(missing.err.find("none.toml:1:1: error: cannot be read (No such file or directory)"),
             std::string::npos);
   const ProcessResult bad_duration =
       run(std::string(FORKLIFTD_BIN) + " --config " + sim_config().string() + " --run-for soon");
@@ -585,6 +585,49 @@ TEST_F(DaemonProcess, TalksToSystemd) {
     EXPECT_TRUE(line.rfind("info ", 0) == 0 || line.rfind("warning ", 0) == 0) << line;
   }
   EXPECT_GT(lines, 2);
+}
+
+// forkliftctl detect on what is not a scan file: exit 2 with the reason, never 0 with silence.
+TEST_F(DaemonProcess, CtlDetectRefusesDirectoriesAndValuesNoScanHas) {
+  const ProcessResult dir = ctl("detect pallet --scan " + dir_.string());
+  EXPECT_EQ(dir.exit_code, 2);
+  EXPECT_EQ(dir.out, "");
+  EXPECT_NE(dir.err.find(dir_.string() + ": is a directory, not a scan file"), std::string::npos)
+      << dir.err;
+  const ProcessResult truck =
+      ctl("detect truck --left " + dir_.string() + " --right " + dir_.string());
+  EXPECT_EQ(truck.exit_code, 2);
+
+  const fs::path scans = dir_ / "scans.jsonl";
+  {
+    std::ofstream out(scans);
+    out << R"({"angle_min": -0.5, "angle_increment": 0.01, "ranges": [2.0, 2.0, 2.0]})" << '\n'
+        << R"({"angle_min": -0.5, "angle_increment": 0.01, "ranges": [2.0], "voi": [2, 0, -1]})"
+        << '\n';
+  }
+  const ProcessResult line = ctl("detect pallet --scan " + scans.string());
+  EXPECT_EQ(line.exit_code, 2);
+  EXPECT_NE(line.out.find("scan 0"), std::string::npos) << line.out;  // the good line, printed
+  EXPECT_NE(
+      line.err.find(scans.string() + ":2: \"voi\": the VOI's radius must be in (0, 50] m, not -1"),
+      std::string::npos)
+      << line.err;
+  const ProcessResult flag = ctl("detect pallet --scan " + scans.string() + " --voi 2,0,-1");
+  EXPECT_EQ(flag.exit_code, 2);
+  EXPECT_NE(flag.err.find("--voi must be X,Y,R"), std::string::npos) << flag.err;
+}
+
+TEST_F(DaemonProcess, CtlRefusesADirectoryAsCandumpLogOrScenario) {
+  const ProcessResult log = ctl("can check --log " + dir_.string());
+  EXPECT_EQ(log.exit_code, 2);
+  EXPECT_NE(log.err.find(dir_.string() + ": is a directory, not a candump log"), std::string::npos)
+      << log.err;
+  EXPECT_EQ(log.out, "");  // no summary of an empty "log"
+  const ProcessResult scenario = ctl("sim campaign --trials 1 --scenario " + dir_.string());
+  EXPECT_EQ(scenario.exit_code, 2);
+  EXPECT_NE(scenario.err.find(dir_.string() + ":1:1: error: is a directory, not a scenario file"),
+            std::string::npos)
+      << scenario.err;
 }
 
 TEST_F(DaemonProcess, CtlWithoutDaemonFailsClearly) {

@@ -13,6 +13,7 @@
 
 #include "core/loop_executor.hpp"
 #include "hal/clock.hpp"
+#include "hal/input_file.hpp"
 #include "hal/linux/socketcan_bus.hpp"
 #include "sim/dbw_gateway.hpp"
 #include "sim/forklift_model.hpp"
@@ -80,6 +81,10 @@ int can_monitor(const std::string& iface, std::uint64_t max_frames, double max_s
 }
 
 int can_check(const std::string& log_path) {
+  if (auto problem = forklift::hal::input_file_problem(log_path, "candump log")) {
+    std::cerr << "forkliftctl: error: " << log_path << ": " << *problem << '\n';
+    return 2;
+  }
   std::ifstream in(log_path);
   if (!in) throw std::runtime_error("cannot read " + log_path);
   forklift::vehicle::StreamChecker checker;

@@ -33,7 +33,7 @@ std::optional<fp::Voi> parse_voi(const std::string& text) {
   char c1 = 0, c2 = 0;
   std::istringstream in(text);
   if (!(in >> v.x_m >> c1 >> v.y_m >> c2 >> v.radius_m) || c1 != ',' || c2 != ',' ||
-      !(v.radius_m > 0.0)) {
+      fp::voi_error(v)) {
     return std::nullopt;
   }
   in >> std::ws;
@@ -110,7 +110,9 @@ int detect_pallet(const std::string& path, const std::string& voi_text, bool as_
   if (!voi_text.empty()) {
     voi = parse_voi(voi_text);
     if (!voi) {
-      std::cerr << "forkliftctl: error: --voi must be X,Y,R with R > 0, got '" << voi_text << "'\n";
+      std::cerr << "forkliftctl: error: --voi must be X,Y,R (a finite centre within 1000 m, R in "
+                   "(0, 50] m), got '"
+                << voi_text << "'\n";
       return 2;
     }
   }
@@ -151,7 +153,7 @@ int detect_pallet(const std::string& path, const std::string& voi_text, bool as_
   }
   if (!file.ok()) {
     std::cerr << "forkliftctl: error: " << file.error << '\n';
-    return 1;
+    return 2;  // bad input (CONTRACTS.md); the scans before the bad line were printed
   }
   return 0;
 }
@@ -189,7 +191,7 @@ int detect_truck(const TruckOptions& o) {
   for (const fp::ScanFile* f : {&left, &right}) {
     if (!f->ok()) {
       std::cerr << "forkliftctl: error: " << f->error << '\n';
-      return 1;
+      return 2;
     }
   }
   if (left.scans.size() != right.scans.size()) {

@@ -170,7 +170,8 @@ TEST(Config, MissingFile) {
     FAIL() << "expected ConfigError";
   } catch (const ConfigError& e) {
     EXPECT_STREQ(e.what(),
-                 "/nonexistent/forkliftd.toml:1:1: error: cannot open the configuration file");
+                 "/nonexistent/forkliftd.toml:1:1: error: cannot be read (No such file or "
+                 "directory)");
   }
 }
 
@@ -328,9 +329,7 @@ TEST(Config, HugeValuesDirectoriesDevicesAndHugeFilesAreRefusedShortly) {
     out << kMinimal;
     for (int i = 0; i < 41000; ++i) out << "# padding padding padding\n";
   }
-  EXPECT_EQ(load_error(big), big +
-                                 ":1:1: error: is 1066028 bytes, more than a configuration may "
-                                 "be (1 MiB)");
+  EXPECT_EQ(load_error(big), big + ":1:1: error: is 1066028 bytes, more than 1 MiB");
   ::unlink(big.c_str());
   ::rmdir(dir.c_str());
 }

@@ -51,6 +51,39 @@ TEST(ScanFile, RejectsMalformedLinesWithAReason) {
   EXPECT_EQ(error, "\"voi\" must be [x, y, r]");
 }
 
+// Every field is checked as the flags are, and before a double is narrowed to float.
+TEST(ScanFile, RefusesValuesNoScanCanHave) {
+  std::string error;
+  const std::string head = R"({"angle_min": 0, "angle_increment": 0.1, )";
+  EXPECT_FALSE(parse_scan_line(head + R"("ranges": [1, 1e300]})", error));
+  EXPECT_EQ(error, "ranges[1] = 1e+300 is not a range (0 to 1000 m, or null)");
+  EXPECT_FALSE(parse_scan_line(head + R"("ranges": [-0.5]})", error));
+  EXPECT_EQ(error, "ranges[0] = -0.5 is not a range (0 to 1000 m, or null)");
+  EXPECT_FALSE(parse_scan_line(head + R"("ranges": [1], "intensities": [1e40]})", error));
+  EXPECT_EQ(error, "intensities[0] = 1e+40 is not an intensity (0 to 1e9)");
+  EXPECT_FALSE(parse_scan_line(head + R"("ranges": [1], "voi": [1, 0, -0.5]})", error));
+  EXPECT_EQ(error, "\"voi\": the VOI's radius must be in (0, 50] m, not -0.5");
+  EXPECT_FALSE(parse_scan_line(head + R"("ranges": [1], "voi": [1e308, 0, 1]})", error));
+  EXPECT_EQ(error, "\"voi\": the VOI's centre must be finite and within 1000 m");
+  EXPECT_FALSE(
+      parse_scan_line(R"({"angle_min": 0, "angle_increment": -0.1, "ranges": [1]})", error));
+  EXPECT_EQ(error, "\"angle_min\" must be within +-2 pi and \"angle_increment\" in (0, 0.5] rad");
+  EXPECT_FALSE(parse_scan_line(head + R"("range_max": 1e9, "ranges": [1]})", error));
+  EXPECT_EQ(error, "\"range_min\" and \"range_max\" must satisfy 0 <= min <= max <= 1000 m");
+  // A number JSON allows but a double cannot hold is not JSON this parser can use.
+  EXPECT_FALSE(parse_scan_line(head + R"("ranges": [1e400]})", error));
+  EXPECT_EQ(error, "not a JSON object");
+}
+
+TEST(ScanFile, ADirectoryIsNotAScanFile) {
+  const ScanFile f = read_scan_file("/tmp");
+  EXPECT_FALSE(f.ok());
+  EXPECT_EQ(f.error, "/tmp: is a directory, not a scan file");
+  EXPECT_TRUE(f.scans.empty());
+  const ScanFile missing = read_scan_file("/nonexistent/scans.jsonl");
+  EXPECT_EQ(missing.error, "/nonexistent/scans.jsonl: cannot be read (No such file or directory)");
+}
+
 TEST(ScanFile, WritesAndReadsBack) {
   hokuyo::Scan s;
   s.count = 4;
@@ -88,7 +121,8 @@ TEST(ScanFile, WritesAndReadsBack) {
   const ScanFile bad = read_scan_file(path);
   EXPECT_EQ(bad.error, path + ":4: not a JSON object");
   EXPECT_EQ(bad.scans.size(), 2u);
-  EXPECT_EQ(read_scan_file(path + ".missing").error, path + ".missing: cannot open");
+  EXPECT_EQ(read_scan_file(path + ".missing").error,
+            path + ".missing: cannot be read (No such file or directory)");
   std::remove(path.c_str());
 }
 
