@@ -374,14 +374,15 @@ nlohmann::json send_request(const std::string& path, const nlohmann::json& reque
   }
 }
 
-std::string default_socket_path(SocketSide side) {
+std::string default_socket_path(SocketSide side, const std::string& service_dir) {
   if (const char* env = std::getenv("FORKLIFTD_SOCKET"); env != nullptr && *env != '\0') {
     return env;
   }
-  const bool service_dir = side == SocketSide::kServer
-                               ? ::access("/run/forkliftd", W_OK) == 0
-                               : ::access("/run/forkliftd/forkliftd.sock", F_OK) == 0;
-  if (service_dir) return "/run/forkliftd/forkliftd.sock";
+  const std::string service_socket = service_dir + "/forkliftd.sock";
+  const bool in_service_dir = side == SocketSide::kServer
+                                  ? ::access(service_dir.c_str(), W_OK) == 0
+                                  : ::access(service_socket.c_str(), F_OK) == 0;
+  if (in_service_dir) return service_socket;
   if (const char* xdg = std::getenv("XDG_RUNTIME_DIR"); xdg != nullptr && *xdg != '\0') {
     return std::string(xdg) + "/forkliftd.sock";
   }

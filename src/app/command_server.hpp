@@ -102,6 +102,7 @@ nlohmann::json send_request(const std::string& path, const nlohmann::json& reque
 // may write /run/forkliftd, a client when the socket exists); $XDG_RUNTIME_DIR/forkliftd.sock;
 // /tmp/forkliftd-UID.sock.
 enum class SocketSide { kServer, kClient };
-std::string default_socket_path(SocketSide side);
+std::string default_socket_path(SocketSide side,
+                                const std::string& service_dir = "/run/forkliftd");
 
 }  // namespace forklift::app

@@ -482,19 +482,34 @@ TEST(CommandServer, UnreachableSocketIsAClearError) {
   }
 }
 
+// The service directory is a parameter, so both of its cases are tested on every machine
+// (whether this one has /run/forkliftd or not).
 TEST(CommandServer, DefaultPathFollowsTheEnvironment) {
+  const std::string service = "/tmp/forklift-test-" + std::to_string(::getpid()) + "-run";
+  const std::string absent = service + "-absent";
   ::setenv("FORKLIFTD_SOCKET", "/tmp/explicit.sock", 1);
-  EXPECT_EQ(default_socket_path(SocketSide::kClient), "/tmp/explicit.sock");
+  EXPECT_EQ(default_socket_path(SocketSide::kClient, service), "/tmp/explicit.sock");
+  EXPECT_EQ(default_socket_path(SocketSide::kServer, service), "/tmp/explicit.sock");
   ::unsetenv("FORKLIFTD_SOCKET");
+
   ::setenv("XDG_RUNTIME_DIR", "/run/user/1234", 1);
-  if (::access("/run/forkliftd", F_OK) != 0) {
-    EXPECT_EQ(default_socket_path(SocketSide::kClient), "/run/user/1234/forkliftd.sock");
-  }
+  EXPECT_EQ(default_socket_path(SocketSide::kClient, absent), "/run/user/1234/forkliftd.sock");
+  EXPECT_EQ(default_socket_path(SocketSide::kServer, absent), "/run/user/1234/forkliftd.sock");
+  // The service's directory: the server uses it when it may write there, a client once the
+  // socket exists.
+  ASSERT_EQ(::mkdir(service.c_str(), 0700), 0);
+  EXPECT_EQ(default_socket_path(SocketSide::kServer, service), service + "/forkliftd.sock");
+  EXPECT_EQ(default_socket_path(SocketSide::kClient, service), "/run/user/1234/forkliftd.sock");
+  { std::ofstream(service + "/forkliftd.sock") << ""; }
+  EXPECT_EQ(default_socket_path(SocketSide::kClient, service), service + "/forkliftd.sock");
+  ::unlink((service + "/forkliftd.sock").c_str());
+  ::rmdir(service.c_str());
+
   ::unsetenv("XDG_RUNTIME_DIR");
-  if (::access("/run/forkliftd", F_OK) != 0) {
-    EXPECT_EQ(default_socket_path(SocketSide::kServer),
-              "/tmp/forkliftd-" + std::to_string(::getuid()) + "/forkliftd.sock");
-  }
+  EXPECT_EQ(default_socket_path(SocketSide::kServer, absent),
+            "/tmp/forkliftd-" + std::to_string(::getuid()) + "/forkliftd.sock");
+  EXPECT_EQ(default_socket_path(SocketSide::kClient, absent),
+            "/tmp/forkliftd-" + std::to_string(::getuid()) + "/forkliftd.sock");
 }
 
 }  // namespace

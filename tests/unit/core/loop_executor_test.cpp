@@ -1,6 +1,8 @@
 #include "core/loop_executor.hpp"
 
 #include <gtest/gtest.h>
+
+#include <atomic>
 #include <pthread.h>
 #include <sched.h>
 
@@ -236,14 +238,16 @@ TEST(LoopExecutor, StartTwiceOrWithoutStepThrows) {
 }
 
 TEST(LoopExecutor, DestructorStopsARunningLoop) {
-  std::uint64_t beats = 0;
+  std::atomic<std::uint64_t> steps{0};
   {
     LoopExecutor loop(at_rate(1000.0));
-    loop.start([](const Tick&) {});
-    while (loop.heartbeat() < 3) std::this_thread::sleep_for(std::chrono::milliseconds(1));
-    beats = loop.heartbeat();
+    loop.start([&steps](const Tick&) { steps.fetch_add(1); });
+    while (steps.load() < 3) std::this_thread::sleep_for(std::chrono::milliseconds(1));
   }
-  EXPECT_GE(beats, 3u);
+  // Destroyed: the loop thread is gone, so its step runs no more (at 1 kHz, 50 ms would be ~50).
+  const std::uint64_t at_exit = steps.load();
+  std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  EXPECT_EQ(steps.load(), at_exit);
 }
 
 TEST(LoopExecutor, AppliesAffinityOnTheLoopThreadAndReportsIt) {

@@ -1,4 +1,7 @@
 #include <gtest/gtest.h>
+#include <linux/can.h>
+#include <sys/socket.h>
+#include <unistd.h>
 
 #include <thread>
 
@@ -90,10 +93,17 @@ TEST(FakeUsbEnumerator, ListsByVendorAndFollowsPlugAndUnplug) {
 }
 
 TEST(SocketCanBus, OpenWithoutKernelCanSupportIsNotSupported) {
-  auto r = SocketCanBus::open("vcan0");
-  if (r.ok() || r.error().code != ErrorCode::kNotSupported) {
+  // Whether this kernel has CAN is asked of the kernel itself, not of the code under test: only
+  // a kernel with AF_CAN skips (its SocketCAN tests run in tests/kernel); any other outcome here
+  // is a failure.
+  const int probe = ::socket(AF_CAN, SOCK_RAW, CAN_RAW);
+  if (probe >= 0) {
+    ::close(probe);
     GTEST_SKIP() << "this kernel has AF_CAN; the SocketCAN tests run in tests/kernel";
   }
+  auto r = SocketCanBus::open("vcan0");
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.error().code, ErrorCode::kNotSupported);
   EXPECT_EQ(r.error().sys_errno, EAFNOSUPPORT);
   EXPECT_STREQ(to_string(r.error().code), "not supported");
   EXPECT_NE(std::string(r.error().what).find("SocketCAN"), std::string::npos);
