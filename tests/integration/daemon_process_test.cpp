@@ -435,12 +435,17 @@ TEST_F(DaemonProcess, EstopButtonLatchesUntilReleasedAndReset) {
   const ProcessResult refused = ctl("jog --speed 0.3 --steer 0 --for 1");
   EXPECT_EQ(refused.exit_code, 1);
   EXPECT_NE(refused.err.find("latched (e-stop)"), std::string::npos) << refused.err;
-  ASSERT_EQ(ctl("reset").exit_code, 0);  // taken, but the chain is still open
-  std::this_thread::sleep_for(std::chrono::milliseconds(300));
-  EXPECT_EQ(status()["safety"]["state"], "latched");
+  // The reset is taken (the loop counts it), but the chain is still open: still latched.
+  const int commands = status()["command"]["operator_commands"].get<int>();
+  ASSERT_EQ(ctl("reset").exit_code, 0);
+  const json after_reset = wait_for(
+      [commands](const json& s) { return s["command"]["operator_commands"].get<int>() > commands; },
+      3.0);
+  EXPECT_GT(after_reset["command"]["operator_commands"].get<int>(), commands);
+  EXPECT_EQ(after_reset["safety"]["state"], "latched");
   ASSERT_EQ(ctl("sim fault --estop-button false").exit_code, 0);
-  std::this_thread::sleep_for(std::chrono::milliseconds(500));
-  const json released = status();
+  const json released = wait_for(
+      [](const json& s) { return !s["devices"]["gpio"]["estop"]["pressed"].get<bool>(); }, 3.0);
   EXPECT_FALSE(released["devices"]["gpio"]["estop"]["pressed"].get<bool>());
   EXPECT_EQ(released["safety"]["state"], "latched");  // a release alone restarts nothing
   ASSERT_EQ(ctl("reset").exit_code, 0);
@@ -501,9 +506,15 @@ TEST_F(DaemonProcess, MastSensorSilentInhibitsTheMastAndLimitsToCrawl) {
   EXPECT_TRUE(lost["safety"]["mast_inhibited"].get<bool>());
   EXPECT_EQ(lost["safety"]["state"], "normal");  // not a stop
   EXPECT_GT(lost["devices"]["mast_sensor"]["timeouts"].get<int>(), 0);
+  // Asked for 1.0 m/s: once the truck has driven a good stretch (time to reach any speed), it
+  // crawls.
+  const double odometer = status()["sim"]["truck"]["odometer_m"].get<double>();
   ASSERT_EQ(ctl("jog --speed 1.0 --steer 0 --for 4").exit_code, 0);
-  std::this_thread::sleep_for(std::chrono::milliseconds(2500));
-  const json crawl = status();
+  const json crawl = wait_for(
+      [odometer](const json& s) {
+        return s["sim"]["truck"]["odometer_m"].get<double>() > odometer + 0.3;
+      },
+      4.0);
   EXPECT_LE(crawl["sim"]["truck"]["speed_mps"].get<double>(), 0.2 + 0.02);
   EXPECT_GT(crawl["sim"]["truck"]["speed_mps"].get<double>(), 0.1);
   ASSERT_EQ(ctl("sim fault --mast-sensor none").exit_code, 0);
@@ -553,9 +564,14 @@ TEST_F(DaemonProcess, TalksToSystemd) {
   std::atomic<bool> done{false};
   std::thread reader([&] {
     char buf[512];
-    while (!done.load()) {
+    // After the daemon exited, what it sent is already queued: drain it, then stop.
+    for (;;) {
+      const bool finishing = done.load();
       pollfd p{fd, POLLIN, 0};
-      if (::poll(&p, 1, 50) <= 0) continue;
+      if (::poll(&p, 1, finishing ? 0 : 50) <= 0) {
+        if (finishing) break;
+        continue;
+      }
       const ssize_t n = ::recv(fd, buf, sizeof(buf), 0);
       if (n > 0) messages.emplace_back(buf, static_cast<std::size_t>(n));
     }
@@ -564,7 +580,6 @@ TEST_F(DaemonProcess, TalksToSystemd) {
       sim_config(), "2s",
       {{"NOTIFY_SOCKET", notify_path}, {"WATCHDOG_USEC", "400000"}, {"JOURNAL_STREAM", "8:12345"}});
   EXPECT_EQ(wait_daemon(), 0);
-  std::this_thread::sleep_for(std::chrono::milliseconds(100));
   done.store(true);
   reader.join();
   ::close(fd);
