@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Writes the fuzzer's seed corpus (tests/fuzz/corpus/): real-format SCIP 2.0 replies built by the
+"""Writes the fuzzer's seed corpus (tests/fuzz/seeds/fuzz_scip_decoder/): real-format SCIP 2.0 replies built by the
 reference page's rules. The first byte of each file is the fuzz target's mode byte (0x07: decode
 into a Scan, DMIN 23, DMAX 60000)."""
 import os
@@ -64,7 +64,7 @@ FILES = {
 }
 
 if __name__ == '__main__':
-    os.makedirs(os.path.join(HERE, 'corpus'), exist_ok=True)
+    os.makedirs(os.path.join(HERE, 'seeds', 'fuzz_scip_decoder'), exist_ok=True)
     for name, text in FILES.items():
-        with open(os.path.join(HERE, 'corpus', name), 'wb') as f:
+        with open(os.path.join(HERE, 'seeds', 'fuzz_scip_decoder', name), 'wb') as f:
             f.write(b'\x07' + text.encode('latin1'))

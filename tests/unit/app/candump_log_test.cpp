@@ -25,6 +25,22 @@ TEST(CandumpLog, ParsesBothFormats) {
   EXPECT_FALSE(parse_candump_line("  vcan0  220   [4]  0A 0B FF"));  // DLC disagrees
 }
 
+// Found by fuzz_candump: ids wider than their format, and stamps that are not times.
+TEST(CandumpLog, IdsBeyondTheirWidthAndStampsThatAreNotTimesAreNotFrames) {
+  EXPECT_FALSE(parse_candump_line("(1.0) vcan0 24691356#ADBDEF"));  // > 29 bits
+  EXPECT_FALSE(parse_candump_line("(1.0) vcan0 FFF#00"));           // > 11 bits
+  EXPECT_FALSE(parse_candump_line("  vcan0  800   [1]  00"));
+  const auto extended = parse_candump_line("(1.0) vcan0 1FFFFFFF#00");
+  ASSERT_TRUE(extended);
+  EXPECT_TRUE(extended->extended);
+  EXPECT_EQ(extended->id, 0x1FFFFFFFU);
+  EXPECT_TRUE(parse_candump_line("(1.0) vcan0 7FF#00"));
+  EXPECT_FALSE(parse_candump_line("(inf) vcan0 100#00"));
+  EXPECT_FALSE(parse_candump_line("(1.0x) vcan0 100#00"));
+  EXPECT_FALSE(parse_candump_line("(1.0 vcan0 100#00"));
+  EXPECT_FALSE(parse_candump_line("() vcan0 100#00"));
+}
+
 TEST(CandumpLog, CleanStreamAndEachFault) {
   ControllerHeartbeat hb;
   hb.enable = true;
@@ -39,7 +55,7 @@ TEST(CandumpLog, CleanStreamAndEachFault) {
   faults.add(encode(hb, 1));  // repeated
   faults.add(encode(hb, 4));  // 2 and 3 missing
   hal::CanFrame bad = encode(hb, 5);
-  bad.data[0] ^= 0x01;        // CRC no longer matches
+  bad.data[0] ^= 0x01;  // CRC no longer matches
   faults.add(bad);
   hal::CanFrame foreign;
   foreign.id = 0x7FF;
