@@ -11,7 +11,7 @@ if(HOKUYO_SOURCES)
   forklift_layer(forklift_hokuyo
     SOURCES ${HOKUYO_SOURCES}
     INCLUDE_DIRS ${CMAKE_CURRENT_SOURCE_DIR}
-    PUBLIC_LIBS forklift_hal forklift_core)
+    PUBLIC_LIBS forklift_hal)
 else()
   add_library(forklift_hokuyo INTERFACE)
   target_include_directories(forklift_hokuyo INTERFACE ${CMAKE_CURRENT_SOURCE_DIR})
@@ -29,5 +29,5 @@ if(MAST_SENSOR_SOURCES)
   forklift_layer(forklift_mast_sensor
     SOURCES ${MAST_SENSOR_SOURCES}
     INCLUDE_DIRS ${CMAKE_CURRENT_SOURCE_DIR}
-    PUBLIC_LIBS forklift_hal forklift_core)
+    PUBLIC_LIBS forklift_hal)
 endif()

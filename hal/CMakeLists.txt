@@ -7,10 +7,10 @@ forklift_layer(forklift_hal
   PUBLIC_LIBS Threads::Threads
   PRIVATE_LIBS PkgConfig::SYSTEMD PkgConfig::GPIOD PkgConfig::MODBUS PkgConfig::LIBUSB util)
 
-# forklift_hal_fake: the fake-device layer (fake/). It moves frames between threads with core's
-# lock-free ring, so it sits beside core rather than under it (docs/architecture.md).
+# forklift_hal_fake: the fake-device layer (fake/). It moves frames between threads with the
+# lock-free ring of include/hal/utility (which every layer uses, as ArduPilot's AP_HAL/utility).
 file(GLOB HAL_FAKE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/fake/*.cpp)
 forklift_layer(forklift_hal_fake
   SOURCES ${HAL_FAKE_SOURCES}
   INCLUDE_DIRS ${CMAKE_CURRENT_SOURCE_DIR}/include
-  PUBLIC_LIBS forklift_hal forklift_core)
+  PUBLIC_LIBS forklift_hal)

@@ -7,7 +7,7 @@
 #include <cstdint>
 #include <memory>
 
-#include "core/spsc_ring.hpp"
+#include "hal/utility/spsc_ring.hpp"
 #include "hokuyo/session.hpp"
 
 namespace forklift::hokuyo {
@@ -43,8 +43,8 @@ class ScanPool final : public ScanSink {
 
  private:
   std::unique_ptr<std::array<Scan, N>> slots_;
-  core::SpscRing<std::uint16_t, N> free_;
-  core::SpscRing<std::uint16_t, N> ready_;
+  hal::SpscRing<std::uint16_t, N> free_;
+  hal::SpscRing<std::uint16_t, N> ready_;
 };
 
 }  // namespace forklift::hokuyo

@@ -5,8 +5,8 @@
 #include <atomic>
 #include <thread>
 
-#include "core/triple_buffer.hpp"
 #include "hal/clock.hpp"
+#include "hal/utility/triple_buffer.hpp"
 #include "hokuyo/session.hpp"
 
 namespace forklift::hokuyo {
@@ -33,7 +33,7 @@ class SensorThread {
   double poll_s_;
   std::atomic<bool> running_{false};
   std::thread thread_;
-  core::TripleBuffer<SessionStatus> status_;
+  hal::TripleBuffer<SessionStatus> status_;
 };
 
 }  // namespace forklift::hokuyo

@@ -2,6 +2,9 @@
 
 #include <algorithm>
 #include <charconv>
+#include <tuple>
+
+#include "hal/utility/url_query.hpp"
 
 namespace forklift::hokuyo {
 
@@ -11,19 +14,22 @@ Error bad(const char* what) {
   return Error{ErrorCode::kInvalidArgument, 0, what};
 }
 
-// "?baud=N" (the only query this scheme knows).
+// "?baud=N" (the only option these schemes know), through the query parser every device URL
+// shares.
 Result<int> parse_query(std::string_view query, int fallback) {
-  if (query.empty()) return fallback;
-  constexpr std::string_view kBaud = "baud=";
-  if (query.substr(0, kBaud.size()) != kBaud) {
-    return bad("unknown URL option: the only option is ?baud=N");
-  }
-  const std::string_view digits = query.substr(kBaud.size());
-  int baud = 0;
-  const auto [ptr, ec] = std::from_chars(digits.data(), digits.data() + digits.size(), baud);
-  if (digits.empty() || ec != std::errc{} || ptr != digits.data() + digits.size() || baud <= 0) {
-    return bad("baud must be a positive whole number, e.g. ?baud=115200");
-  }
+  int baud = fallback;
+  auto r = hal::for_each_url_option(
+      query, [&baud](std::string_view key, std::string_view value) -> Result<void> {
+        if (key != "baud") return bad("unknown URL option: the only option is ?baud=N");
+        int v = 0;
+        const auto [ptr, ec] = std::from_chars(value.data(), value.data() + value.size(), v);
+        if (value.empty() || ec != std::errc{} || ptr != value.data() + value.size() || v <= 0) {
+          return bad("baud must be a positive whole number, e.g. ?baud=115200");
+        }
+        baud = v;
+        return {};
+      });
+  if (!r.ok()) return r.error();
   return baud;
 }
 
@@ -51,10 +57,7 @@ Result<SensorUrl> parse_sensor_url(std::string_view url) {
   const std::string_view scheme = url.substr(0, sep);
   std::string_view rest = url.substr(sep + 3);
   std::string_view query;
-  if (const std::size_t q = rest.find('?'); q != std::string_view::npos) {
-    query = rest.substr(q + 1);
-    rest = rest.substr(0, q);
-  }
+  std::tie(rest, query) = hal::split_url_query(rest);
   SensorUrl out;
   if (scheme == "tcp") {
     out.kind = SensorUrl::Kind::kTcp;

@@ -14,10 +14,10 @@
 #include <mutex>
 #include <thread>
 
-#include "core/triple_buffer.hpp"
 #include "hal/clock.hpp"
 #include "hal/modbus_client.hpp"
 #include "hal/result.hpp"
+#include "hal/utility/triple_buffer.hpp"
 #include "mast_sensor/register_map.hpp"
 
 namespace forklift::mast_sensor {
@@ -80,7 +80,7 @@ class MastSensorPoller {
   const hal::Clock& clock_;
   PollerConfig config_;
   MastSensorSample sample_;  // the I/O thread's working copy
-  core::TripleBuffer<MastSensorSample> published_;
+  hal::TripleBuffer<MastSensorSample> published_;
   std::atomic<bool> running_{false};
   std::mutex wake_mutex_;
   std::condition_variable wake_;

@@ -5,7 +5,7 @@
 #include <random>
 #include <string>
 
-#include "core/spsc_ring.hpp"
+#include "hal/utility/spsc_ring.hpp"
 
 namespace forklift::hal {
 
@@ -17,7 +17,7 @@ struct Delivery {
   std::uint64_t seq = 0;  // bus-wide send order, breaks ties between equal delivery times
 };
 
-using Ring = core::SpscRing<Delivery, FakeCanBus::kRingCapacity>;
+using Ring = hal::SpscRing<Delivery, FakeCanBus::kRingCapacity>;
 
 // Independent events: lost if either the bus or the endpoint loses it.
 double combine(double a, double b) {

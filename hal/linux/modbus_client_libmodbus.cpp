@@ -5,6 +5,9 @@
 #include <cerrno>
 #include <charconv>
 #include <cmath>
+#include <tuple>
+
+#include "hal/utility/url_query.hpp"
 
 namespace forklift::hal {
 
@@ -111,10 +114,7 @@ Result<ModbusUrl> parse_modbus_url(std::string_view text) {
   const std::string_view scheme = text.substr(0, sep);
   std::string_view rest = text.substr(sep + 3);
   std::string_view query;
-  if (const std::size_t q = rest.find('?'); q != std::string_view::npos) {
-    query = rest.substr(q + 1);
-    rest = rest.substr(0, q);
-  }
+  std::tie(rest, query) = split_url_query(rest);
   ModbusUrl url;
   if (scheme == "modbus-rtu") {
     url.kind = ModbusUrl::Kind::kRtu;
@@ -152,15 +152,12 @@ Result<ModbusUrl> parse_modbus_url(std::string_view text) {
   } else {
     return bad("unknown Modbus scheme: expected modbus-rtu:// or modbus-tcp://");
   }
-  while (!query.empty()) {
-    const std::size_t amp = query.find('&');
-    const std::string_view item = query.substr(0, amp);
-    query = amp == std::string_view::npos ? std::string_view() : query.substr(amp + 1);
-    const std::size_t eq = item.find('=');
-    if (eq == std::string_view::npos || eq == 0) {
-      return bad("Modbus URL options are KEY=VALUE pairs joined by '&'");
-    }
-    if (auto r = apply_option(url, item.substr(0, eq), item.substr(eq + 1)); !r) return r.error();
+  if (auto r = for_each_url_option(query,
+                                   [&url](std::string_view key, std::string_view value) {
+                                     return apply_option(url, key, value);
+                                   });
+      !r.ok()) {
+    return r.error();
   }
   return url;
 }

@@ -14,13 +14,6 @@
 
 namespace forklift::app {
 
-ConfigError::ConfigError(std::string file, std::uint32_t line, std::uint32_t column,
-                         const std::string& message)
-    : std::runtime_error(fmt::format("{}:{}:{}: error: {}", file, line, column, message)),
-      file_(std::move(file)),
-      line_(line),
-      column_(column) {}
-
 geometry::Mount default_mount(std::string_view name) {
   if (name == "left") return {0.0, 0.70, 0.5, 1.5707963267948966, 0.0, 0.0};
   if (name == "right") return {0.0, -0.70, 0.5, 1.5707963267948966, 0.0, 0.0};

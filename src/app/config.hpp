@@ -8,22 +8,14 @@
 #include <vector>
 
 #include "geometry/carriage.hpp"
+#include "hal/utility/source_error.hpp"
 #include "mast_sensor/poller.hpp"
 
 namespace forklift::app {
 
-class ConfigError : public std::runtime_error {
+class ConfigError : public hal::SourceError {
  public:
-  ConfigError(std::string file, std::uint32_t line, std::uint32_t column,
-              const std::string& message);
-  [[nodiscard]] const std::string& file() const { return file_; }
-  [[nodiscard]] std::uint32_t line() const { return line_; }
-  [[nodiscard]] std::uint32_t column() const { return column_; }
-
- private:
-  std::string file_;
-  std::uint32_t line_;
-  std::uint32_t column_;
+  using hal::SourceError::SourceError;
 };
 
 struct LoopSection {

@@ -10,12 +10,12 @@
 #include "control/approach_planner.hpp"
 #include "control/bench_commander.hpp"
 #include "core/event_log.hpp"
-#include "core/spsc_ring.hpp"
-#include "core/triple_buffer.hpp"
 #include "estimation/odometry.hpp"
 #include "estimation/pose_history.hpp"
 #include "estop/estop_input.hpp"
 #include "estop/safety_outputs.hpp"
+#include "hal/utility/spsc_ring.hpp"
+#include "hal/utility/triple_buffer.hpp"
 #include "mast_sensor/poller.hpp"
 #include "mission/mission.hpp"
 #include "safety/supervisor.hpp"
@@ -29,7 +29,7 @@ struct ControlLoopParams {
   safety::Limits safety_limits{};
   safety::Timeouts safety_timeouts{};
   double wheelbase_m = 1.6;
-  double heel_offset_m = 0.45;      // drive axle centre to tine heel, along +x
+  double heel_offset_m = 0.45;  // drive axle centre to tine heel, along +x
   // Odometry from the encoder and the gyro when the truck reports them (its wheelbase and heel
   // offset are the two above).
   double encoder_counts_per_m = 1000.0;
@@ -112,10 +112,10 @@ struct LoopStatus {
   double gyro_bias_radps = 0.0;
   mission::MissionStatus mission{};
   bool mission_active = false;
-  std::uint64_t pallet_detections = 0;   // single-scan detections placed in the site frame
+  std::uint64_t pallet_detections = 0;  // single-scan detections placed in the site frame
   std::uint64_t bed_detections = 0;
   std::uint64_t unplaced_detections = 0;  // no pose in the history for their capture time
-  geometry::Mount tine_mount{};            // as the loop places detections now
+  geometry::Mount tine_mount{};           // as the loop places detections now
   control::Setpoint setpoint{};
   double jog_remaining_s = 0.0;
   std::uint64_t operator_commands = 0;
@@ -171,8 +171,8 @@ class ControlLoop {
   control::PlannerPort* planner_;
   safety::Supervisor supervisor_;
   vehicle::BusOffPolicy bus_off_;
-  core::SpscRing<control::OperatorCommand, 64> commands_;
-  core::SpscRing<MissionCommand, 16> missions_;
+  hal::SpscRing<control::OperatorCommand, 64> commands_;
+  hal::SpscRing<MissionCommand, 16> missions_;
   std::atomic<bool> mission_stalled_{false};
   mission::MissionOutputs mission_out_{};
   static constexpr std::size_t kMaxObservations = 16;
@@ -189,7 +189,7 @@ class ControlLoop {
   static constexpr double kStillForS = 0.2;
   double still_since_s_ = 0.0;
   mission::State last_mission_state_ = mission::State::kIdle;
-  core::TripleBuffer<LoopStatus> status_;
+  hal::TripleBuffer<LoopStatus> status_;
   std::atomic<bool> shutdown_requested_{false};
   std::atomic<bool> stopped_{false};
 

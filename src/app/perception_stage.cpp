@@ -9,7 +9,7 @@ namespace forklift::app {
 PerceptionStage::PerceptionStage(LidarSet& lidars, const perception::ScanProcessorConfig& config)
     : lidars_(lidars),
       processor_(config),
-      ring_(std::make_unique<core::SpscRing<Event, kRing>>()),
+      ring_(std::make_unique<hal::SpscRing<Event, kRing>>()),
       events_(std::make_unique<std::array<perception::PerceptionEvent, kPerPoll>>()) {
   for (std::size_t i = 0; i < lidars_.size(); ++i) state_[lidars_.slot(i)].configured = true;
 }

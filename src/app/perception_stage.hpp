@@ -11,9 +11,9 @@
 #include <thread>
 
 #include "app/lidar_set.hpp"
-#include "core/spsc_ring.hpp"
-#include "core/triple_buffer.hpp"
 #include "hal/clock.hpp"
+#include "hal/utility/spsc_ring.hpp"
+#include "hal/utility/triple_buffer.hpp"
 #include "perception/scan_processor.hpp"
 
 namespace forklift::app {
@@ -58,8 +58,8 @@ class PerceptionStage final : public LidarFeed {
 
   LidarSet& lidars_;
   perception::ScanProcessor processor_;
-  core::TripleBuffer<perception::PerceptionRequest> requests_;
-  std::unique_ptr<core::SpscRing<Event, kRing>> ring_;
+  hal::TripleBuffer<perception::PerceptionRequest> requests_;
+  std::unique_ptr<hal::SpscRing<Event, kRing>> ring_;
   std::array<LidarLoopState, kMaxLidars> state_{};
   std::unique_ptr<std::array<perception::PerceptionEvent, kPerPoll>> events_;
   std::size_t event_count_ = 0;

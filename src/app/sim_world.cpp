@@ -58,13 +58,13 @@ SimWorld::SimWorld(const Config& config)
                   : l.name == "left" ? scenario_.mounts.left
                                      : scenario_.mounts.right;
     const sim::ForkliftState& start = truck_.state();
-    lidar.pose = std::make_unique<core::TripleBuffer<sim::CarriagePose>>(sim::CarriagePose{
+    lidar.pose = std::make_unique<hal::TripleBuffer<sim::CarriagePose>>(sim::CarriagePose{
         start.x_m, start.y_m, start.yaw_rad, start.mast_height_m, start.tilt_rad});
     const auto sensor_id = static_cast<std::uint32_t>(lidars_.size());
     lidar.model = std::make_unique<sim::LidarModel>(world_->caster(), scenario_.noise, sensor_id);
     sim::SimHokuyoParams params;
     params.serial = "H00000" + std::to_string(10 + sensor_id);
-    core::TripleBuffer<sim::CarriagePose>* pose = lidar.pose.get();
+    hal::TripleBuffer<sim::CarriagePose>* pose = lidar.pose.get();
     const sim::Mount mount = lidar.mount;
     auto device = std::make_unique<sim::SimHokuyo>(
         params,

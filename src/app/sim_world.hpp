@@ -11,10 +11,10 @@
 #include "app/config.hpp"
 #include "core/event_log.hpp"
 #include "core/loop_executor.hpp"
-#include "core/triple_buffer.hpp"
 #include "hal/clock.hpp"
 #include "hal/fake/fake_can_bus.hpp"
 #include "hal/fake/fake_gpio_chip.hpp"
+#include "hal/utility/triple_buffer.hpp"
 #include "sim/lidar_model.hpp"
 #include "sim/pallet_world.hpp"
 #include "sim/ray_caster.hpp"
@@ -83,7 +83,7 @@ class SimWorld {
   struct SimLidar {
     std::string name;
     sim::Mount mount;
-    std::unique_ptr<core::TripleBuffer<sim::CarriagePose>> pose;  // read by its server thread
+    std::unique_ptr<hal::TripleBuffer<sim::CarriagePose>> pose;  // read by its server thread
     std::unique_ptr<sim::LidarModel> model;
     std::unique_ptr<sim::SimHokuyoServer> server;
   };
@@ -95,12 +95,12 @@ class SimWorld {
   std::unique_ptr<hal::CanBus> truck_endpoint_;
   sim::SimTruck truck_;
   core::EventLog log_;
-  core::TripleBuffer<SimTruckSnapshot> snapshot_;
+  hal::TripleBuffer<SimTruckSnapshot> snapshot_;
   std::unique_ptr<sim::PalletWorld> world_;
   std::vector<SimLidar> lidars_;
   hal::FakeGpioChip gpio_{4};
   bool estop_closed_reads_low_ = false;
-  core::TripleBuffer<mast_sensor::MastValues> mast_values_;  // read by the sensor's server thread
+  hal::TripleBuffer<mast_sensor::MastValues> mast_values_;  // read by the sensor's server thread
   std::unique_ptr<sim::SimMastSensorServer> mast_sensor_;
   core::LoopExecutor executor_;
   vehicle::Mode last_mode_ = vehicle::Mode::kReady;

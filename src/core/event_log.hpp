@@ -7,7 +7,7 @@
 #include <string>
 #include <type_traits>
 
-#include "core/spsc_ring.hpp"
+#include "hal/utility/spsc_ring.hpp"
 
 namespace forklift::core {
 
@@ -59,7 +59,7 @@ class EventLog {
     }
   }
 
-  SpscRing<LogEvent, kCapacity> ring_;
+  hal::SpscRing<LogEvent, kCapacity> ring_;
 };
 
 // The event's message (format applied to its arguments), for the logger thread. Never throws: a

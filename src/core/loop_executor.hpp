@@ -12,7 +12,7 @@
 
 #include "core/loop_stats.hpp"
 #include "core/rt_setup.hpp"
-#include "core/triple_buffer.hpp"
+#include "hal/utility/triple_buffer.hpp"
 
 namespace forklift::core {
 
@@ -98,7 +98,7 @@ class LoopExecutor {
   std::atomic<bool> stop_{false};
   std::atomic<bool> running_{false};
   std::atomic<std::uint64_t> heartbeat_{0};
-  TripleBuffer<LoopStatsSnapshot> published_;
+  hal::TripleBuffer<LoopStatsSnapshot> published_;
   LoopStatsSnapshot final_{};
   bool started_ = false;
 };

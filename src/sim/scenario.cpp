@@ -15,13 +15,6 @@
 
 namespace forklift::sim {
 
-ScenarioError::ScenarioError(std::string file, std::uint32_t line, std::uint32_t column,
-                             const std::string& message)
-    : std::runtime_error(fmt::format("{}:{}:{}: error: {}", file, line, column, message)),
-      file_(std::move(file)),
-      line_(line),
-      column_(column) {}
-
 namespace {
 
 constexpr double kDegToRad = std::numbers::pi / 180.0;

@@ -15,21 +15,13 @@
 #include <vector>
 
 #include "geometry/carriage.hpp"
+#include "hal/utility/source_error.hpp"
 
 namespace forklift::sim {
 
-class ScenarioError : public std::runtime_error {
+class ScenarioError : public hal::SourceError {
  public:
-  ScenarioError(std::string file, std::uint32_t line, std::uint32_t column,
-                const std::string& message);
-  [[nodiscard]] const std::string& file() const { return file_; }
-  [[nodiscard]] std::uint32_t line() const { return line_; }
-  [[nodiscard]] std::uint32_t column() const { return column_; }
-
- private:
-  std::string file_;
-  std::uint32_t line_;
-  std::uint32_t column_;
+  using hal::SourceError::SourceError;
 };
 
 enum class PalletType : std::uint8_t { kEpal, kGma, kCustom };
@@ -52,7 +44,7 @@ struct PalletSpec {
   double y_m = 0.0;
   double yaw_rad = 0.0;
   Support on = Support::kGround;
-  double load_height_m = 0.0;  // 0 = empty
+  double load_height_m = 0.0;     // 0 = empty
   double support_offset_m = 0.0;  // the support under it is this much higher (uneven ground)
   // The spread within a type (EPAL and GMA): each of the three face columns (left, centre, right)
   // shifted along the face and made wider or narrower, by a few centimetres (seed 000: pallets of
@@ -142,7 +134,8 @@ using Mount = geometry::Mount;
 // Documented defaults (docs/sim-scene.md):
 // - tine: on the left tine 0.1 m behind the tip of a 1.2 m tine centred on the left EPAL slot
 //   (y = 0.264), its scan plane horizontal at the tine's mid-thickness (25 mm below the top).
-// - left / right: on the carriage sides (y = +-0.70 m: outboard of a 1.2 m pallet and its load, which
+// - left / right: on the carriage sides (y = +-0.70 m: outboard of a 1.2 m pallet and its load,
+// which
 //   they must see past when placing), 0.5 m above the tine top, rolled +90 deg
 //   so that they scan the vertical x-z plane; positive scan angles look up.
 struct SensorMounts {
@@ -167,7 +160,8 @@ struct RandomizeSpec {
   std::optional<std::array<double, 2>> truck_x_m;
   std::optional<std::array<double, 2>> truck_y_m;
   std::optional<std::array<double, 2>> truck_yaw_rad;
-  std::optional<std::array<double, 2>> pallet_from_edge_m;   // pallet on a bed: face in from the edge
+  std::optional<std::array<double, 2>>
+      pallet_from_edge_m;  // pallet on a bed: face in from the edge
   std::optional<std::array<double, 2>> pallet_along_edge_m;  // ... and off the bed's centre line
   std::optional<std::array<double, 2>> place_voi_x_m;
   std::optional<std::array<double, 2>> place_voi_y_m;

@@ -6,11 +6,11 @@
 #include <memory>
 #include <thread>
 
-#include "core/spsc_ring.hpp"
+#include "hal/utility/spsc_ring.hpp"
 
 namespace {
 
-using forklift::core::SpscRing;
+using forklift::hal::SpscRing;
 
 void BM_SpscRing_PushPopSameThread(benchmark::State& state) {
   auto ring = std::make_unique<SpscRing<std::uint64_t, 1024>>();

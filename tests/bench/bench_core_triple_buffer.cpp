@@ -5,12 +5,12 @@
 #include <memory>
 
 #include "core/loop_stats.hpp"
-#include "core/triple_buffer.hpp"
+#include "hal/utility/triple_buffer.hpp"
 
 namespace {
 
 using forklift::core::LoopStatsSnapshot;
-using forklift::core::TripleBuffer;
+using forklift::hal::TripleBuffer;
 
 void BM_TripleBuffer_WriteU64(benchmark::State& state) {
   auto buffer = std::make_unique<TripleBuffer<std::uint64_t>>();

@@ -14,8 +14,8 @@
 #include <cstdint>
 #include <memory>
 
-#include "core/spsc_ring.hpp"
 #include "hal/byte_stream.hpp"
+#include "hal/utility/spsc_ring.hpp"
 
 namespace forklift::hal {
 
@@ -39,7 +39,7 @@ class StreamPair {
   [[nodiscard]] std::size_t in_flight(Direction dir) const;
 
   struct Channel {
-    core::SpscRing<std::uint8_t, kCapacity> ring;
+    hal::SpscRing<std::uint8_t, kCapacity> ring;
     std::atomic<std::size_t> drop_next{0};
     std::atomic<std::size_t> corrupt_next{0};
     std::atomic<bool> stalled{false};
