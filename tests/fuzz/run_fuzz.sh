@@ -29,17 +29,20 @@ ninja -C "$build" -j"$(nproc)" "${targets[@]}"
 mkdir -p "$artifacts"
 export ASAN_OPTIONS="detect_leaks=1:abort_on_error=1"
 export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1"
-for target in "${targets[@]}"; do
+# One target: fuzz, then rebuild its corpus. Targets run side by side, one per core; the output
+# of each goes to its own log, printed when it ends.
+fuzz_one() {
+  local target=$1 binary seeds corpus work fresh status before
   binary="$build/tests/fuzz/$target"
   seeds="$here/seeds/$target"
   corpus="$here/corpus/$target"
   if [[ ! -x $binary ]]; then
     echo "run_fuzz.sh: $target was not built ($binary)" >&2
-    exit 1
+    return 1
   fi
   if [[ ! -d $seeds ]] || [[ -z "$(ls -A "$seeds")" ]]; then
     echo "run_fuzz.sh: $target has no seeds ($seeds)" >&2
-    exit 1
+    return 1
   fi
   mkdir -p "$corpus"
   work="$(mktemp -d)"
@@ -50,7 +53,7 @@ for target in "${targets[@]}"; do
   if [[ $status -ne 0 ]]; then
     rm -rf "$work"
     echo "run_fuzz.sh: $target found a failure (exit $status); reproducer in $artifacts" >&2
-    exit "$status"
+    return "$status"
   fi
   # The new corpus: beyond the seeds, the fewest inputs that reach every edge (edges only, not
   # hit counts: those would keep thousands of near-copies).
@@ -64,4 +67,22 @@ for target in "${targets[@]}"; do
   find "$fresh" -mindepth 1 -maxdepth 1 -type f -exec mv {} "$corpus"/ \;
   echo "== $target: found inputs $before -> $(ls "$corpus" | wc -l)"
   rm -rf "$work" "$fresh"
+}
+
+logs="$(mktemp -d)"
+trap 'rm -rf "$logs"' EXIT
+for target in "${targets[@]}"; do
+  while (( $(jobs -rp | wc -l) >= $(nproc) )); do wait -n || true; done
+  ( status=0; fuzz_one "$target" > "$logs/$target.log" 2>&1 || status=$?; echo "$status" > "$logs/$target.rc" ) &
 done
+wait
+failed=0
+for target in "${targets[@]}"; do
+  grep -E "^== |^run_fuzz|SUMMARY|stat::number_of_executed_units" "$logs/$target.log" || true
+  if [[ "$(cat "$logs/$target.rc" 2>/dev/null)" != 0 ]]; then
+    failed=1
+    echo "run_fuzz.sh: $target failed; the end of its log:" >&2
+    tail -40 "$logs/$target.log" >&2
+  fi
+done
+exit "$failed"
