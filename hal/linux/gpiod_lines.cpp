@@ -6,6 +6,9 @@
 #include <array>
 #include <cerrno>
 #include <charconv>
+#include <tuple>
+
+#include "hal/utility/url_query.hpp"
 
 namespace forklift::hal {
 
@@ -128,10 +131,7 @@ std::string GpioLineUrl::to_string() const {
 Result<GpioLineUrl> parse_gpio_line_url(std::string_view text) {
   std::string_view rest = text;
   std::string_view query;
-  if (const std::size_t q = rest.find('?'); q != std::string_view::npos) {
-    query = rest.substr(q + 1);
-    rest = rest.substr(0, q);
-  }
+  std::tie(rest, query) = split_url_query(rest);
   const std::size_t colon = rest.rfind(':');
   if (colon == std::string_view::npos) {
     return bad("not a GPIO line: expected CHIP:OFFSET, e.g. gpiochip0:17");
@@ -144,15 +144,12 @@ Result<GpioLineUrl> parse_gpio_line_url(std::string_view text) {
   if (digits.empty() || ec != std::errc{} || ptr != digits.data() + digits.size()) {
     return bad("GPIO line offset must be a whole number, e.g. gpiochip0:17");
   }
-  while (!query.empty()) {
-    const std::size_t amp = query.find('&');
-    const std::string_view item = query.substr(0, amp);
-    query = amp == std::string_view::npos ? std::string_view() : query.substr(amp + 1);
-    const std::size_t eq = item.find('=');
-    if (eq == std::string_view::npos || eq == 0) {
-      return bad("GPIO options are KEY=VALUE pairs joined by '&'");
-    }
-    if (auto r = apply_option(url, item.substr(0, eq), item.substr(eq + 1)); !r) return r.error();
+  if (auto r = for_each_url_option(query,
+                                   [&url](std::string_view key, std::string_view value) {
+                                     return apply_option(url, key, value);
+                                   });
+      !r.ok()) {
+    return r.error();
   }
   if (url.edges && url.drive != GpioDrive::kPushPull) {
     return bad("edges are for inputs and drive for outputs: not both on one line");

@@ -79,7 +79,7 @@ TEST(GpioLineUrl, ErrorsSayWhatIsWrong) {
   auto no_pair = parse_gpio_line_url("gpiochip0:1?active_low");
   ASSERT_FALSE(no_pair.ok());
   EXPECT_EQ(std::string_view(no_pair.error().what),
-            "GPIO options are KEY=VALUE pairs joined by '&'");
+            "URL options are KEY=VALUE pairs joined by '&'");
 }
 
 // No gpio-sim here: the real class is exercised only up to the kernel boundary.
