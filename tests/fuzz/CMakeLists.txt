@@ -24,7 +24,7 @@ forklift_fuzz_target(fuzz_candump LIBS forklift_vehicle)
 forklift_fuzz_target(fuzz_mast_registers LIBS forklift_mast_sensor)
 forklift_fuzz_target(fuzz_scan_line
   SOURCES ${PROJECT_SOURCE_DIR}/src/perception/scan_file.cpp
-  LIBS forklift_hokuyo nlohmann_json::nlohmann_json)
+  LIBS forklift_hokuyo nlohmann_json::nlohmann_json Eigen3::Eigen)
 forklift_fuzz_target(fuzz_config
   SOURCES ${PROJECT_SOURCE_DIR}/src/app/config.cpp
   LIBS forklift_mast_sensor forklift_hal fmt::fmt tomlplusplus::tomlplusplus Eigen3::Eigen)
