@@ -128,36 +128,42 @@ CommandServer::CommandServer(std::string path, std::uint32_t mode, Handler handl
       access_(std::move(access)) {
   check_socket_directory(path_);
   struct stat st {};
-  if (::lstat(path_.c_str(), &st) == 0) {
+  if (::lstat(path_.c_str(), &st) == 0 && !S_ISSOCK(st.st_mode)) {
+    throw std::runtime_error("refusing to replace " + path_ + ": it exists and is not a socket");
+  }
+  // The socket is made under a staging name, given its group and mode, set listening, and only
+  // then renamed into place: whoever sees the path can connect (a client that found the file
+  // between bind() and listen() was refused, a race the process tests hit under load), and
+  // nobody ever sees it with the umask's mode.
+  const std::string staging = path_ + ".new";
+  if (::lstat(staging.c_str(), &st) == 0) {
     if (!S_ISSOCK(st.st_mode)) {
-      throw std::runtime_error("refusing to replace " + path_ + ": it exists and is not a socket");
+      throw std::runtime_error("refusing to replace " + staging +
+                               ": it exists and is not a socket");
     }
-    ::unlink(path_.c_str());
+    ::unlink(staging.c_str());
   }
   listen_fd_ = ::socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC | SOCK_NONBLOCK, 0);
   if (listen_fd_ < 0) throw sys_error("socket(AF_UNIX)");
-  const sockaddr_un addr = unix_address(path_);
-  // The socket file is created with the umask applied; chmod right after sets the exact mode
-  // before anybody is served (listen() comes after).
+  const auto fail = [this, &staging](const std::string& what) {
+    const auto error = sys_error(what);
+    ::close(listen_fd_);
+    ::unlink(staging.c_str());
+    return error;
+  };
+  const sockaddr_un addr = unix_address(staging);
   if (::bind(listen_fd_, reinterpret_cast<const sockaddr*>(&addr), sizeof(addr)) != 0) {
-    const auto error = sys_error("bind " + path_);
+    const auto error = sys_error("bind " + staging);
     ::close(listen_fd_);
     throw error;
   }
   if (access_.socket_gid &&
-      ::chown(path_.c_str(), static_cast<uid_t>(-1), *access_.socket_gid) != 0) {
-    const auto error =
-        sys_error("chgrp " + path_ + " to gid " + std::to_string(*access_.socket_gid));
-    ::close(listen_fd_);
-    ::unlink(path_.c_str());
-    throw error;
+      ::chown(staging.c_str(), static_cast<uid_t>(-1), *access_.socket_gid) != 0) {
+    throw fail("chgrp " + staging + " to gid " + std::to_string(*access_.socket_gid));
   }
-  if (::chmod(path_.c_str(), static_cast<mode_t>(mode)) != 0 || ::listen(listen_fd_, 64) != 0) {
-    const auto error = sys_error("listen " + path_);
-    ::close(listen_fd_);
-    ::unlink(path_.c_str());
-    throw error;
-  }
+  if (::chmod(staging.c_str(), static_cast<mode_t>(mode)) != 0) throw fail("chmod " + staging);
+  if (::listen(listen_fd_, 64) != 0) throw fail("listen " + staging);
+  if (::rename(staging.c_str(), path_.c_str()) != 0) throw fail("rename to " + path_);
   if (::pipe2(wake_pipe_, O_CLOEXEC | O_NONBLOCK) != 0) {
     const auto error = sys_error("pipe");
     ::close(listen_fd_);

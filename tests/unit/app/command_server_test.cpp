@@ -11,6 +11,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <chrono>
 #include <cstdlib>
 #include <fstream>
@@ -196,7 +197,9 @@ TEST(CommandServer, AClientThatDoesNotReadBlocksNobody) {
   const std::string pad(32 * 1024, 'x');
   auto server = std::make_unique<CommandServer>(
       path, 0600,
-      [&pad](const nlohmann::json&) -> nlohmann::json { return {{"ok", true}, {"pad", pad}}; },
+      [&pad](const nlohmann::json&) -> nlohmann::json {
+        return {{"ok", true}, {"pad", pad}};
+      },
       limits);
   RawClient stalled(path);
   ASSERT_TRUE(stalled.connected());
@@ -220,7 +223,9 @@ TEST(CommandServer, AClientThatDoesNotReadIsClosedAtTheWriteDeadline) {
   const std::string pad(32 * 1024, 'x');
   CommandServer server(
       path, 0600,
-      [&pad](const nlohmann::json&) -> nlohmann::json { return {{"ok", true}, {"pad", pad}}; },
+      [&pad](const nlohmann::json&) -> nlohmann::json {
+        return {{"ok", true}, {"pad", pad}};
+      },
       limits);
   RawClient stalled(path);
   ASSERT_TRUE(stalled.send_all(requests_of(64)));
@@ -491,6 +496,33 @@ TEST_F(PeerCredentials, OperatorsMoveReadersReadOthersGetNothing) {
 
   EXPECT_EQ(as_user("flout", path, both, 2), "connect failed");  // not in the socket's group
   EXPECT_EQ(server.requests_served(), 6U);
+}
+
+// A client that sees the socket file can connect: the file appears only once the socket
+// listens (it once appeared at bind(), and a quick client was refused). A watcher connects the
+// moment the path exists, fifty times over.
+TEST(CommandServer, TheSocketFileAppearsOnlyWhenItListens) {
+  const std::string path = temp_socket("appears");
+  for (int round = 0; round < 50; ++round) {
+    int refused = 0;
+    bool seen = false;
+    std::thread watcher([&] {
+      const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+      while (::access(path.c_str(), F_OK) != 0) {
+        if (std::chrono::steady_clock::now() > deadline) return;
+      }
+      seen = true;
+      RawClient c(path);
+      if (!c.connected()) ++refused;
+    });
+    {
+      CommandServer server(path, 0600, ok_handler);
+      watcher.join();  // it connects before the server goes (the file exists from here on)
+    }
+    ASSERT_TRUE(seen) << "round " << round;
+    ASSERT_EQ(refused, 0) << "round " << round;
+    EXPECT_NE(::access((path + ".new").c_str(), F_OK), 0);  // no staging file left
+  }
 }
 
 TEST(CommandServer, RefusesToReplaceANonSocket) {
