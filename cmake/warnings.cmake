@@ -10,6 +10,12 @@ endif()
 if(FORKLIFT_SANITIZE)
   target_compile_options(forklift_options INTERFACE -fsanitize=${FORKLIFT_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
   target_link_options(forklift_options INTERFACE -fsanitize=${FORKLIFT_SANITIZE})
+  # GCC 12's -Wmaybe-uninitialized reports std::regex and std::function internals under the
+  # sanitizers' instrumentation (false positives, GCC bug 105562 and relatives); the release
+  # build keeps the warning as an error.
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+    target_compile_options(forklift_options INTERFACE -Wno-maybe-uninitialized)
+  endif()
 endif()
 target_include_directories(forklift_options INTERFACE ${PROJECT_BINARY_DIR}/generated)
 

@@ -8,8 +8,6 @@ namespace forklift::mission {
 
 namespace {
 
-constexpr double kStandstillMps = 0.01;
-
 double clamp_abs(double v, double limit) {
   return std::clamp(v, -limit, limit);
 }

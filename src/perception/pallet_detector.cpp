@@ -10,7 +10,6 @@ namespace {
 constexpr const char* kFewVoiPoints = "too few points in the volume of interest";
 constexpr const char* kFewFacePoints = "too few points on the face";
 constexpr const char* kEdgeFailed = "no edge found";
-constexpr const char* kNotClassified = "features out of bounds";
 
 // Point spacing along a face at `centre` with unit normal `n`, for beams `increment` apart.
 double face_spacing(const Vec2& centre, const Vec2& n, double increment) {
