@@ -16,9 +16,10 @@
 #include <fstream>
 #include <iostream>
 #include <optional>
+#include <sstream>
 #include <vector>
 
-#include "app/command_parsing.hpp"
+#include "app/command_dispatch.hpp"
 #include "app/command_server.hpp"
 #include "app/control_loop.hpp"
 #include "app/device_factory.hpp"
@@ -206,7 +207,14 @@ int Daemon::run(std::optional<double> run_for_s, const std::string& stats_json_p
       "PREEMPT_RT {}",
       config_.loop.rate_hz, rt.fifo_obtained ? "obtained" : "not used", rt.priority,
       rt.affinity_obtained ? "set" : "not set", rt.memory_locked, rt.preempt_rt);
-  if (!rt.detail.empty()) spdlog::info("real-time setup: {}", rt.detail);
+  // One log line per step: the journal gives each line its own priority, and a step that failed
+  // is a warning.
+  std::istringstream rt_steps(rt.detail);
+  for (std::string step; std::getline(rt_steps, step);) {
+    const bool failed =
+        step.find("failed") != std::string::npos || step.find("refused") != std::string::npos;
+    spdlog::log(failed ? spdlog::level::warn : spdlog::level::info, "real-time setup: {}", step);
+  }
 
   const std::string socket_path = config_.command_server.socket == "auto"
                                       ? default_socket_path(SocketSide::kServer)
@@ -232,64 +240,9 @@ int Daemon::run(std::optional<double> run_for_s, const std::string& stats_json_p
           }
           return {{"ok", true}, {"status", std::move(status)}};
         }
-        if (cmd == "jog" || cmd == "mast" || cmd == "stop" || cmd == "reset") {
-          const LoopStatus& now = control.read_status();
-          if ((cmd == "jog" || cmd == "mast") && now.safety_state == safety::State::kLatched &&
-              now.safety_reason != safety::Reason::kStartup) {
-            return {{"ok", false},
-                    {"error", std::string("the safety supervisor is latched (") +
-                                  safety::to_string(now.safety_reason) +
-                                  "): clear the cause, then forkliftctl reset"}};
-          }
-          const control::OperatorCommand c = operator_command(request, config_.bench);
-          if (c.kind == control::OperatorCommand::Kind::kJog &&
-              c.mode != control::JogMode::kTravel && !now.lidars[kTineLidar].configured) {
-            return {{"ok", false},
-                    {"error", "approach and insertion need the tine LIDAR ([lidar.tine])"}};
-          }
-          if (!control.push_command(c)) {
-            return {{"ok", false}, {"error", "command queue full, try again"}};
-          }
-          return {{"ok", true}};
-        }
-        if (cmd == "pickup" || cmd == "place" || cmd == "abort" || cmd == "calibrate") {
-          const LoopStatus& now = control.read_status();
-          MissionCommand m;
-          if (cmd == "abort") {
-            m.kind = MissionCommand::Kind::kAbort;
-          } else {
-            if (now.safety_state == safety::State::kLatched &&
-                now.safety_reason != safety::Reason::kStartup) {
-              return {{"ok", false},
-                      {"error", std::string("the safety supervisor is latched (") +
-                                    safety::to_string(now.safety_reason) +
-                                    "): clear the cause, then forkliftctl reset"}};
-            }
-            if (now.mission_active) {
-              return {{"ok", false}, {"error", "a mission is running: forkliftctl abort first"}};
-            }
-            m.kind = MissionCommand::Kind::kStart;
-            m.directive = mission_directive(request, now.odometry);
-            const bool truck = m.directive.support == mission::Support::kTruck;
-            if (m.directive.action != mission::Action::kPlace &&
-                !now.lidars[kTineLidar].configured) {
-              return {{"ok", false},
-                      {"error", "a pickup or a calibration needs the tine LIDAR ([lidar.tine])"}};
-            }
-            if (truck &&
-                !(now.lidars[kLeftLidar].configured && now.lidars[kRightLidar].configured)) {
-              return {{"ok", false},
-                      {"error",
-                       "a truck-bed mission needs the vertical LIDARs ([lidar.left] and "
-                       "[lidar.right])"}};
-            }
-          }
-          if (!control.push_mission(m)) {
-            return {{"ok", false}, {"error", "command queue full, try again"}};
-          }
-          return {
-              {"ok", true},
-              {"voi_site", {m.directive.voi.x_m, m.directive.voi.y_m, m.directive.voi_radius_m}}};
+        if (std::optional<nlohmann::json> reply =
+                dispatch_control_request(request, control, config_.bench)) {
+          return *std::move(reply);
         }
         if (cmd == "sim_fault") {
           if (!devices.sim) {

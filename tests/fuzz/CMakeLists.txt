@@ -31,8 +31,12 @@ forklift_fuzz_target(fuzz_config
 forklift_fuzz_target(fuzz_scenario
   SOURCES ${PROJECT_SOURCE_DIR}/src/sim/scenario.cpp
   LIBS forklift_hal fmt::fmt tomlplusplus::tomlplusplus Eigen3::Eigen)
+# The request through the daemon's own dispatch into a control loop and the simulated truck.
 forklift_fuzz_target(fuzz_command_request
   SOURCES ${PROJECT_SOURCE_DIR}/src/app/command_parsing.cpp
-  LIBS forklift_hal nlohmann_json::nlohmann_json Eigen3::Eigen)
+          ${PROJECT_SOURCE_DIR}/src/app/command_dispatch.cpp
+          ${PROJECT_SOURCE_DIR}/src/app/control_loop.cpp
+  LIBS forklift_mission forklift_sim forklift_estop forklift_mast_sensor
+       nlohmann_json::nlohmann_json Eigen3::Eigen)
 
 add_custom_target(fuzz_targets DEPENDS ${FORKLIFT_FUZZ_TARGETS})
