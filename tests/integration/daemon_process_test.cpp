@@ -60,13 +60,19 @@ class DaemonProcess : public ::testing::Test {
   // sim.toml with this test's own socket, and the daemon's feedback timeouts relaxed to 0.5 s:
   // these tests check the command path through real processes on a shared machine, where a
   // 50 ms scheduling gap would latch the supervisor; its time bounds are tested on virtual time
-  // (tests/unit/safety, lockstep_test.cpp).
+  // (tests/unit/safety, lockstep_test.cpp). Run as root (CI), the loop thread gets SCHED_FIFO as
+  // on the truck: builds beside the test then cannot starve it into overruns (a latch) or make
+  // the simulated truck's 100 ms command timeout trip on frames the loop did not send.
   fs::path sim_config() {
     std::string text = slurp(fs::path(FORKLIFT_SOURCE_DIR) / "config" / "sim.toml");
-    for (const std::string key : {"feedback_timeout_s = ", "state_timeout_s = "}) {
+    const std::vector<std::pair<std::string, std::string>> keys = {
+        {"feedback_timeout_s = ", "0.5"},
+        {"state_timeout_s = ", "0.5"},
+        {"realtime_priority = ", ::geteuid() == 0 ? "20" : "0"}};
+    for (const auto& [key, value] : keys) {
       const std::size_t at = text.find("\n" + key);
       const std::size_t end = text.find('\n', at + 1);
-      text.replace(at + 1, end - at - 1, key + "0.5");
+      text.replace(at + 1, end - at - 1, key + value);
     }
     const std::string from = "socket = \"auto\"";
     text.replace(text.find(from), from.size(), "socket = \"" + socket_ + "\"");
@@ -133,6 +139,16 @@ class DaemonProcess : public ::testing::Test {
       s = status();
     }
     return s;
+  }
+
+  // What tells a starved daemon from a faulty one, for failure messages: the loop's own timing,
+  // whether it got SCHED_FIFO, and the supervisor's verdict.
+  static std::string evidence(const json& s) {
+    const json& loop = s["loop"];
+    return "loop: " + std::to_string(loop["overruns"].get<long>()) + " overruns, wake lateness " +
+           loop["wake_lateness_us"].dump() + " us, SCHED_FIFO " +
+           loop["rt"]["fifo_obtained"].dump() + "; safety " + s["safety"]["state"].dump() + " (" +
+           s["safety"]["reason"].dump() + "); truck " + s["sim"]["truck"].dump();
   }
 
   fs::path dir_;
@@ -234,7 +250,10 @@ TEST_F(DaemonProcess, ReadsThreeSimulatedLidarsOverTcp) {
 
 TEST_F(DaemonProcess, JogMovesTheSimulatedTruck) {
   start_daemon(sim_config(), "20s");
-  wait_for([](const json& s) { return s["vehicle"]["mode"] == "ACTIVE"; }, 3.0);
+  const json active = wait_for([](const json& s) { return s["vehicle"]["mode"] == "ACTIVE"; }, 3.0);
+  ASSERT_EQ(active["vehicle"]["mode"], "ACTIVE") << evidence(active);
+  // Root asks for SCHED_FIFO (sim_config) and must get it, or load beside the test starves it.
+  EXPECT_EQ(active["loop"]["rt"]["fifo_obtained"].get<bool>(), ::geteuid() == 0);
   const ProcessResult jog = ctl("jog --speed 0.5 --steer 10 --for 2");
   ASSERT_EQ(jog.exit_code, 0) << jog.err;
   const json moving =
@@ -263,8 +282,9 @@ TEST_F(DaemonProcess, JogMovesTheSimulatedTruck) {
   EXPECT_EQ(ctl("mast --lift 0.2 --for 1").exit_code, 0);
   const json lifted = wait_for(
       [](const json& s) { return s["vehicle"]["mast_height_m"].get<double>() > 0.15; }, 2.0);
-  EXPECT_GT(lifted["vehicle"]["mast_height_m"].get<double>(), 0.15);
-  ASSERT_EQ(ctl("jog --speed 0.5 --steer 0 --for 5").exit_code, 0);
+  EXPECT_GT(lifted["vehicle"]["mast_height_m"].get<double>(), 0.15) << evidence(lifted);
+  const ProcessResult second = ctl("jog --speed 0.5 --steer 0 --for 5");
+  ASSERT_EQ(second.exit_code, 0) << second.err << "; " << evidence(status());
   wait_for([](const json& s) { return s["vehicle"]["speed_mps"].get<double>() > 0.3; }, 2.0);
   EXPECT_EQ(ctl("stop").exit_code, 0);
   const json held =
@@ -356,7 +376,12 @@ TEST_F(DaemonProcess, CutCommandStreamStopsTheTruck) {
   start_daemon(sim_config(), "20s");
   wait_for([](const json& s) { return s["vehicle"]["mode"] == "ACTIVE"; }, 3.0);
   ASSERT_EQ(ctl("jog --speed 0.5 --steer 0 --for 10").exit_code, 0);
-  wait_for([](const json& s) { return s["vehicle"]["speed_mps"].get<double>() > 0.48; }, 3.0);
+  const json moving =
+      wait_for([](const json& s) { return s["vehicle"]["speed_mps"].get<double>() > 0.48; }, 3.0);
+  // Before the fault: moving and never timed out. A timeout here means frames the loop did not
+  // send in time, and the reaction measured below would be that one's.
+  ASSERT_GT(moving["vehicle"]["speed_mps"].get<double>(), 0.48) << evidence(moving);
+  ASSERT_EQ(moving["sim"]["truck"]["timeouts"], 0) << evidence(moving);
   ASSERT_EQ(ctl("sim fault --endpoint forkliftd --drop 1").exit_code, 0);
   const json s = wait_for(
       [](const json& st) {
@@ -510,8 +535,8 @@ TEST_F(DaemonProcess, MastSensorSilentInhibitsTheMastAndLimitsToCrawl) {
         return s["sim"]["truck"]["odometer_m"].get<double>() > odometer + 0.3;
       },
       4.0);
-  EXPECT_LE(crawl["sim"]["truck"]["speed_mps"].get<double>(), 0.2 + 0.02);
-  EXPECT_GT(crawl["sim"]["truck"]["speed_mps"].get<double>(), 0.1);
+  EXPECT_LE(crawl["sim"]["truck"]["speed_mps"].get<double>(), 0.2 + 0.02) << evidence(crawl);
+  EXPECT_GT(crawl["sim"]["truck"]["speed_mps"].get<double>(), 0.1) << evidence(crawl);
   ASSERT_EQ(ctl("sim fault --mast-sensor none").exit_code, 0);
   const json back =
       wait_for([](const json& s) { return s["safety"]["mast_inhibited"] == false; }, 3.0);
