@@ -393,7 +393,11 @@ std::string default_socket_path(SocketSide side, const std::string& service_dir)
     return std::string(xdg) + "/forkliftd.sock";
   }
   // A directory of its own: /tmp is everybody's (the server creates it, mode 0700).
-  return "/tmp/forkliftd-" + std::to_string(::getuid()) + "/forkliftd.sock";
+  return private_socket_dir() + "/forkliftd.sock";
+}
+
+std::string private_socket_dir() {
+  return "/tmp/forkliftd-" + std::to_string(::getuid());
 }
 
 }  // namespace forklift::app

@@ -100,9 +100,10 @@ nlohmann::json send_request(const std::string& path, const nlohmann::json& reque
 // The socket path both sides agree on when the configuration says "auto" and no --socket is given:
 // $FORKLIFTD_SOCKET; /run/forkliftd/forkliftd.sock (the systemd service: the server uses it when it
 // may write /run/forkliftd, a client when the socket exists); $XDG_RUNTIME_DIR/forkliftd.sock;
-// /tmp/forkliftd-UID.sock.
+// /tmp/forkliftd-UID/forkliftd.sock.
 enum class SocketSide { kServer, kClient };
-std::string default_socket_path(SocketSide side,
-                                const std::string& service_dir = "/run/forkliftd");
+std::string default_socket_path(SocketSide side, const std::string& service_dir = "/run/forkliftd");
+// The last fallback's directory, /tmp/forkliftd-UID: the daemon creates it (0700) when missing.
+std::string private_socket_dir();
 
 }  // namespace forklift::app

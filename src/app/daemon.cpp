@@ -121,7 +121,7 @@ CommandServerAccess command_access(const CommandServerSection& c) {
 // server then checks that it is the daemon's and nobody else's.
 void prepare_socket_directory(const std::string& socket_path) {
   const std::string dir = socket_path.substr(0, socket_path.rfind('/'));
-  if (dir.rfind("/tmp/forkliftd-", 0) != 0) return;
+  if (dir != private_socket_dir()) return;
   if (::mkdir(dir.c_str(), 0700) != 0 && errno != EEXIST) {
     throw std::runtime_error("cannot create " + dir + ": " + std::strerror(errno));
   }

@@ -341,6 +341,7 @@ std::vector<json> read_replies(int fd, std::size_t count) {
 TEST_F(DaemonProcess, HostileRequestsNeitherEndNorBlockTheDaemon) {
   start_daemon(sim_config(), "30s");
   wait_for([](const json& s) { return s["vehicle"]["mode"] == "ACTIVE"; }, 3.0);
+  const long overruns_before = status()["loop"]["overruns"].get<long>();
   const int hostile = raw_connect_and_send(
       socket_, "{\"cmd\":\"jog\",\"speed_mps\":1e400}\n{\"cmd\":\"st\xff\"}\n\xc3\n");
   const std::vector<json> replies = read_replies(hostile, 3);
@@ -354,13 +355,32 @@ TEST_F(DaemonProcess, HostileRequestsNeitherEndNorBlockTheDaemon) {
   std::string requests;
   for (int i = 0; i < 2000; ++i) requests += "{\"cmd\":\"status\"}\n";
   const int stalled = raw_connect_and_send(socket_, requests);
-  // Served while it stalls (the old server blocked every other client until it left).
-  for (int i = 0; i < 5; ++i) EXPECT_EQ(ctl("stop").exit_code, 0) << i;
+  // Served while it stalls (the old server blocked every other client until it left, 2 s and
+  // more): each request of another client answered well within the stalled writer's deadline.
+  double slowest_s = 0.0;
+  for (int i = 0; i < 5; ++i) {
+    const auto sent = std::chrono::steady_clock::now();
+    const json reply = forklift::app::send_request(socket_, {{"cmd", "stop"}});
+    slowest_s = std::max(
+        slowest_s, std::chrono::duration<double>(std::chrono::steady_clock::now() - sent).count());
+    EXPECT_EQ(reply["ok"], true) << i;
+  }
+  ::testing::Test::RecordProperty("slowest_other_client_s", std::to_string(slowest_s));
+  EXPECT_LT(slowest_s, 1.0);
   const json closed = wait_for(
       [](const json& s) { return s["command_server"]["slow_clients_closed"].get<int>() >= 1; },
       5.0);
   EXPECT_GE(closed["command_server"]["slow_clients_closed"].get<int>(), 1);
   ::close(stalled);
+  // The loop kept its rate through all of it: with SCHED_FIFO (root) no load beside the test can
+  // make it late, so an overrun here would be the attack's (a lock or the CPU shared with the
+  // server). Without FIFO the scheduler may, and the count is only recorded.
+  const json after = status();
+  const long caused = after["loop"]["overruns"].get<long>() - overruns_before;
+  ::testing::Test::RecordProperty("overruns_during_attack", std::to_string(caused));
+  if (after["loop"]["rt"]["fifo_obtained"].get<bool>()) {
+    EXPECT_EQ(caused, 0) << evidence(after);
+  }
 
   // Stalls while the daemon stops: SIGTERM ends it anyway (the old one waited on the client).
   const int second = raw_connect_and_send(socket_, requests);

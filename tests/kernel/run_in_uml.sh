@@ -103,8 +103,13 @@ INIT
 chmod 755 "$work/init"
 
 umid="forklift-$$-${RANDOM}"
+# The whole guest runs in a few host processes: beside two builds (CI) at normal priority it got
+# so little CPU that one 10 ms loop cycle of the daemon inside took 0.67 s and the test failed on
+# starvation. Run as root, the guest gets a larger share (nice -15: about 30 times a build's).
+priority=()
+if [[ $(id -u) -eq 0 ]]; then priority=(nice -n -15); fi
 set +e
-timeout --kill-after=5 "$timeout_s" "$uml" mem="$mem" umid="$umid" uml_dir="$work" \
+timeout --kill-after=5 "$timeout_s" "${priority[@]}" "$uml" mem="$mem" umid="$umid" uml_dir="$work" \
   rootfstype=hostfs rootflags=/ rw init="$work/init" quiet con=null con0=null,fd:1 \
   </dev/null >"$work/console" 2>&1
 uml_rc=$?

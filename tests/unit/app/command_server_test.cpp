@@ -21,6 +21,18 @@
 namespace forklift::app {
 namespace {
 
+// Polls `condition` (a server counter, read on its own thread's terms) until it holds or
+// `timeout` passes; returns whether it held.
+template <typename Condition>
+bool wait_until(Condition condition, std::chrono::milliseconds timeout) {
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  while (!condition()) {
+    if (std::chrono::steady_clock::now() >= deadline) return false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  return true;
+}
+
 // A socket in this process's own directory (the server refuses /tmp itself: anyone may write).
 std::string temp_socket(const char* name) {
   const std::string dir = "/tmp/forklift-test-" + std::to_string(::getpid());
@@ -205,10 +217,7 @@ TEST(CommandServer, AClientThatDoesNotReadBlocksNobody) {
   ASSERT_TRUE(stalled.connected());
   // 64 replies of 32 KiB: 2 MiB, several times what the socket buffers hold.
   ASSERT_TRUE(stalled.send_all(requests_of(64)));
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
-  while (server->requests_served() < 64 && std::chrono::steady_clock::now() < deadline) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(5));
-  }
+  wait_until([&] { return server->requests_served() >= 64; }, std::chrono::seconds(20));
   ASSERT_EQ(server->requests_served(), 64U);
   for (int i = 0; i < 5; ++i) EXPECT_EQ(send_request(path, {{"cmd", "stop"}}, 5.0)["ok"], true);
   EXPECT_EQ(server->slow_clients_closed(), 0U);  // served while the stalled one still waited
@@ -230,10 +239,7 @@ TEST(CommandServer, AClientThatDoesNotReadIsClosedAtTheWriteDeadline) {
   RawClient stalled(path);
   ASSERT_TRUE(stalled.send_all(requests_of(64)));
   // Not reading (reading would be progress): the server's own count says when it gave up.
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
-  while (server.slow_clients_closed() == 0 && std::chrono::steady_clock::now() < deadline) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  }
+  wait_until([&] { return server.slow_clients_closed() > 0; }, std::chrono::seconds(20));
   EXPECT_EQ(server.slow_clients_closed(), 1U);
   EXPECT_TRUE(stalled.closed_by_server(5000));  // what was sent, then the end of the stream
 }
@@ -307,10 +313,7 @@ TEST(CommandServer, AcceptFailingForWantOfDescriptorsBacksOffAndRecovers) {
   const bool connected = client->connected();
   const bool sent = client->send_all("{\"cmd\":\"status\"}\n");
   // The first failure, then what 200 ms more bring: one per rest of 50 ms, not thousands.
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(3);
-  while (server.accept_failures() == 0 && std::chrono::steady_clock::now() < deadline) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(5));
-  }
+  wait_until([&] { return server.accept_failures() > 0; }, std::chrono::seconds(3));
   const std::uint64_t first = server.accept_failures();
   std::this_thread::sleep_for(std::chrono::milliseconds(200));
   const std::uint64_t failures = server.accept_failures() - first;
