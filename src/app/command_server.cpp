@@ -107,6 +107,9 @@ struct CommandServer::Client {
   std::string in;
   std::string out;
   std::chrono::steady_clock::time_point last_activity;  // a request read or a reply byte sent
+  bool eof = false;  // the client has sent all it will (shut down its writing side)
+
+  [[nodiscard]] bool has_request() const { return in.find('\n') != std::string::npos; }
 };
 
 PeerRole peer_role(uid_t uid, gid_t gid, std::span<const gid_t> groups,
@@ -238,11 +241,15 @@ void CommandServer::serve() {
     fds.push_back({listen_fd_, static_cast<short>(accepting ? POLLIN : 0), 0});
     if (!accepting) wake = std::min(wake, accept_paused_until);
     for (const Client& c : clients) {
-      // While replies wait, no new request is read from that client: its queue stays bounded.
-      const short events = c.out.empty() ? POLLIN : POLLOUT;
+      // Nothing more is read from a client while its replies wait or its requests do: what it
+      // holds of the server stays bounded.
+      short events = 0;
+      if (!c.out.empty()) events |= POLLOUT;
+      if (c.out.empty() && !c.has_request() && !c.eof) events |= POLLIN;
       fds.push_back({c.fd, events, 0});
       wake = std::min(
           wake, c.last_activity + (c.out.empty() ? limits_.idle_timeout : limits_.write_deadline));
+      if (c.has_request()) wake = now;  // answered in the next round, without waiting
     }
     const auto wait =
         std::chrono::ceil<std::chrono::milliseconds>(std::max(wake - now, Clock::duration{}));
@@ -259,8 +266,13 @@ void CommandServer::serve() {
       if ((fds[i].revents & POLLOUT) != 0 || (fds[i].revents & (POLLERR | POLLHUP)) != 0) {
         keep = flush(client, after);
       }
-      if (keep && (fds[i].revents & POLLIN) != 0) keep = read_requests(client, after);
-      if (keep && client.out.empty() && after - client.last_activity >= limits_.idle_timeout) {
+      if (keep && (fds[i].revents & POLLIN) != 0) keep = receive(client, after);
+      // One request per client and round: a client with many waiting is answered between the
+      // others', not before them.
+      if (keep && client.has_request()) keep = answer_next(client, after);
+      if (keep && client.eof && client.out.empty() && !client.has_request()) keep = false;
+      if (keep && client.out.empty() && !client.has_request() &&
+          after - client.last_activity >= limits_.idle_timeout) {
         keep = false;  // idle: a connection is not held for ever
         idle_closed_.fetch_add(1);
       }
@@ -305,28 +317,33 @@ void CommandServer::accept_clients(std::vector<Client>& clients,
   }
 }
 
-bool CommandServer::read_requests(Client& client, std::chrono::steady_clock::time_point now) {
+bool CommandServer::receive(Client& client, std::chrono::steady_clock::time_point now) {
   char chunk[4096];
   const ssize_t n = ::recv(client.fd, chunk, sizeof(chunk), 0);
-  if (n == 0) return false;
   if (n < 0) return errno == EAGAIN || errno == EINTR;
+  if (n == 0) {
+    client.eof = true;  // what it sent before is still answered
+    return true;
+  }
   client.in.append(chunk, static_cast<std::size_t>(n));
   client.last_activity = now;
-  std::size_t newline;
-  while ((newline = client.in.find('\n')) != std::string::npos) {
-    const std::string line = client.in.substr(0, newline);
-    client.in.erase(0, newline + 1);
-    client.out += reply_line(answer(line, client));
-    served_.fetch_add(1);
-    if (client.out.size() > limits_.max_queued_bytes) {
-      slow_closed_.fetch_add(1);
-      return false;  // asks faster than it reads
-    }
-  }
-  if (client.in.size() > limits_.max_line_bytes) {
+  if (!client.has_request() && client.in.size() > limits_.max_line_bytes) {
     client.out += reply_line({{"ok", false}, {"error", "request line too long"}});
     (void)flush(client, now);
     return false;
+  }
+  return true;
+}
+
+bool CommandServer::answer_next(Client& client, std::chrono::steady_clock::time_point now) {
+  const std::size_t newline = client.in.find('\n');
+  const std::string line = client.in.substr(0, newline);
+  client.in.erase(0, newline + 1);
+  client.out += reply_line(answer(line, client));
+  served_.fetch_add(1);
+  if (client.out.size() > limits_.max_queued_bytes) {
+    slow_closed_.fetch_add(1);
+    return false;  // asks faster than it reads
   }
   return flush(client, now);
 }

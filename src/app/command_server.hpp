@@ -73,7 +73,10 @@ class CommandServer {
   void serve();
   void accept_clients(std::vector<Client>& clients,
                       std::chrono::steady_clock::time_point& paused_until);
-  bool read_requests(Client& client, std::chrono::steady_clock::time_point now);
+  // Reads what the client sent (false: close it).
+  bool receive(Client& client, std::chrono::steady_clock::time_point now);
+  // Answers the oldest request the client has waiting and sends what it can (false: close it).
+  bool answer_next(Client& client, std::chrono::steady_clock::time_point now);
   static bool flush(Client& client, std::chrono::steady_clock::time_point now);
   nlohmann::json answer(const std::string& line, const Client& client);
 

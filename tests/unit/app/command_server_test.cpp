@@ -11,6 +11,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cstdlib>
@@ -244,14 +245,53 @@ TEST(CommandServer, AClientThatDoesNotReadIsClosedAtTheWriteDeadline) {
   EXPECT_TRUE(stalled.closed_by_server(5000));  // what was sent, then the end of the stream
 }
 
+// A client with hundreds of requests waiting is answered one request a round, between the
+// others': another client's request comes after a few of the flood's, not after all it sent at
+// once (the server answered every line of a 4 KiB read before looking at anyone else).
+TEST(CommandServer, ManyWaitingRequestsOfOneClientDoNotDelayAnother) {
+  const std::string path = temp_socket("fair");
+  std::vector<int> order;  // written by the server's thread only, read after it stopped
+  order.reserve(1024);
+  auto server = std::make_unique<CommandServer>(
+      path, 0600, [&order](const nlohmann::json& request) -> nlohmann::json {
+        order.push_back(request.value("n", -1));
+        std::this_thread::sleep_for(std::chrono::microseconds(500));  // a status takes a while
+        return {{"ok", true}};
+      });
+  RawClient flood(path);
+  std::string requests;
+  for (int i = 0; i < 500; ++i)
+    requests += "{\"cmd\":\"status\",\"n\":" + std::to_string(i) + "}\n";
+  ASSERT_TRUE(flood.send_all(requests));
+  // The flood is being answered before the other client connects.
+  ASSERT_TRUE(wait_until([&] { return server->requests_served() >= 1; }, std::chrono::seconds(20)));
+  const std::uint64_t served_before = server->requests_served();
+  EXPECT_EQ(send_request(path, {{"cmd", "stop"}}, 20.0)["ok"], true);
+  server.reset();
+  const auto other = std::find(order.begin(), order.end(), -1);
+  ASSERT_NE(other, order.end());
+  const auto position = static_cast<std::size_t>(other - order.begin());
+  ::testing::Test::RecordProperty("flood_requests_before_the_other", std::to_string(position));
+  // The round it arrived in, plus one each for the connection and the request: a handful.
+  EXPECT_LT(position, served_before + 20);
+  EXPECT_LT(position, 100U);  // a single 4 KiB read holds about 150 of the flood's lines
+}
+
 TEST(CommandServer, AClientThatAsksFasterThanItReadsIsClosed) {
   const std::string path = temp_socket("flood");
   const std::string pad(64 * 1024, 'x');  // 64 replies: 4 MiB, beyond the 1 MiB queue
-  CommandServer server(path, 0600, [&pad](const nlohmann::json&) -> nlohmann::json {
-    return {{"ok", true}, {"pad", pad}};
-  });
+  CommandServerLimits limits;
+  limits.write_deadline = std::chrono::milliseconds(600000);  // the queue, not the deadline
+  CommandServer server(
+      path, 0600,
+      [&pad](const nlohmann::json&) -> nlohmann::json {
+        return {{"ok", true}, {"pad", pad}};
+      },
+      limits);
   RawClient flood(path);
   ASSERT_TRUE(flood.send_all(requests_of(64)));
+  // Not reading until the server gave up: a client that reads keeps its queue short.
+  wait_until([&] { return server.slow_clients_closed() > 0; }, std::chrono::seconds(20));
   EXPECT_TRUE(flood.closed_by_server(20000));
   EXPECT_EQ(server.slow_clients_closed(), 1U);
   EXPECT_LT(server.requests_served(), 64U);  // it stopped answering when the queue was full
