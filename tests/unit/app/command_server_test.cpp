@@ -245,6 +245,23 @@ TEST(CommandServer, AClientThatDoesNotReadIsClosedAtTheWriteDeadline) {
   EXPECT_TRUE(stalled.closed_by_server(5000));  // what was sent, then the end of the stream
 }
 
+// A client that sends its requests and shuts down its writing side (as `socat` or `nc -N` do at
+// the end of their input) gets every answer, then the end of the stream.
+TEST(CommandServer, AHalfClosedClientGetsEveryAnswer) {
+  const std::string path = temp_socket("half");
+  CommandServer server(path, 0600, ok_handler);
+  RawClient c(path);
+  ASSERT_TRUE(c.send_all(requests_of(3)));
+  ASSERT_EQ(::shutdown(c.fd(), SHUT_WR), 0);
+  for (int i = 0; i < 3; ++i) {
+    const std::string line = c.read_line(5000);
+    ASSERT_FALSE(line.empty()) << "reply " << i;
+    EXPECT_EQ(nlohmann::json::parse(line)["ok"], true);
+  }
+  EXPECT_TRUE(c.closed_by_server(5000));
+  EXPECT_EQ(server.requests_served(), 3U);
+}
+
 // A client with hundreds of requests waiting is answered one request a round, between the
 // others': another client's request comes after a few of the flood's, not after all it sent at
 // once (the server answered every line of a 4 KiB read before looking at anyone else).
