@@ -145,6 +145,15 @@ class DaemonProcess : public ::testing::Test {
     return s;
   }
 
+  // After a reset: the supervisor normal and the truck engaged again (or the last status).
+  json wait_engaged() {
+    return wait_for(
+        [](const json& s) {
+          return s["safety"]["state"] == "normal" && s["vehicle"]["mode"] == "ACTIVE";
+        },
+        3.0);
+  }
+
   // How long each of the daemon's threads has waited runnable but not running since it started,
   // from the scheduler's own accounting (/proc/PID/task/TID/schedstat, second field, ns). A
   // thread that waited less than the shortest deadline here cannot have missed it for want of
@@ -525,11 +534,7 @@ TEST_F(DaemonProcess, CutCommandStreamStopsTheTruck) {
         << refused.err;
     ASSERT_EQ(ctl("sim fault --clear").exit_code, 0);
     ASSERT_EQ(ctl("reset").exit_code, 0);
-    const json again = wait_for(
-        [](const json& st) {
-          return st["safety"]["state"] == "normal" && st["vehicle"]["mode"] == "ACTIVE";
-        },
-        3.0);
+    const json again = wait_engaged();
     EXPECT_EQ(again["vehicle"]["mode"], "ACTIVE");
     EXPECT_EQ(ctl("jog --speed 0.3 --steer 0 --for 1").exit_code, 0);
   });
@@ -579,11 +584,7 @@ TEST_F(DaemonProcess, EstopButtonLatchesUntilReleasedAndReset) {
     EXPECT_FALSE(released["devices"]["gpio"]["estop"]["pressed"].get<bool>());
     EXPECT_EQ(released["safety"]["state"], "latched");  // a release alone restarts nothing
     ASSERT_EQ(ctl("reset").exit_code, 0);
-    const json again = wait_for(
-        [](const json& s) {
-          return s["safety"]["state"] == "normal" && s["vehicle"]["mode"] == "ACTIVE";
-        },
-        3.0);
+    const json again = wait_engaged();
     EXPECT_EQ(again["safety"]["state"], "normal");
     EXPECT_TRUE(again["safety"]["relay_enable"].get<bool>());
     EXPECT_EQ(ctl("jog --speed 0.3 --steer 0 --for 1").exit_code, 0);
