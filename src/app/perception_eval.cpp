@@ -1,5 +1,7 @@
 #include "app/perception_eval.hpp"
 
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -17,6 +19,7 @@
 #include "sim/lidar_model.hpp"
 #include "sim/ray_caster.hpp"
 #include "sim/scene.hpp"
+#include "sim/scene_conditions.hpp"
 
 namespace forklift::app {
 
@@ -167,6 +170,28 @@ void set_pallet_type(sim::PalletSpec& p, const std::string& type) {
   }
 }
 
+json band_json(const Band& b) {
+  return {{"range_m", {b.lo, b.hi}},
+          {"trials", b.trials},
+          {"detected", b.detected},
+          {"detection_rate", static_cast<double>(b.detected) / b.trials},
+          {"lateral_error_m", percentiles(b.lateral)},
+          {"depth_error_m", percentiles(b.depth)},
+          {"yaw_error_deg", percentiles(b.yaw, 1.0 / kDeg)},
+          {"width_error_m", percentiles(b.width)},
+          {"bound",
+           {{"face_points", percentiles(b.face_points)},
+            {"clean_face_points", percentiles(b.clean_points)},
+            {"unbounded_trials", b.unbounded},
+            {"all_columns_hit_rate", static_cast<double>(b.all_columns_hit) / b.trials},
+            {"all_columns_clean_rate", static_cast<double>(b.all_columns_clean) / b.trials},
+            {"yaw_1_96_sigma_deg", percentiles(b.yaw_sigma, 1.96 / kDeg)},
+            {"yaw_p95_deg", mixture_p95(b.yaw_sigma) / kDeg},
+            {"yaw_clean_1_96_sigma_deg", percentiles(b.yaw_sigma_clean, 1.96 / kDeg)},
+            {"yaw_clean_p95_deg", mixture_p95(b.yaw_sigma_clean) / kDeg},
+            {"depth_1_96_sigma_m", percentiles(b.depth_sigma, 1.96)}}}};
+}
+
 // Site-frame point -> sensor frame (x, y).
 perception::Vec2 to_sensor(const Eigen::Isometry3d& sensor, double x, double y, double z) {
   const Eigen::Vector3d p = sensor.inverse() * Eigen::Vector3d(x, y, z);
@@ -180,13 +205,19 @@ double heading_of(const Eigen::Isometry3d& t) {
 
 }  // namespace
 
-json run_perception_eval(const sim::Scenario& base, const PerceptionEvalOptions& o) {
+namespace {
+
+// One evaluation: every trial under `condition` (none: the scenario exactly as before conditions
+// existed, so the figures of earlier runs still reproduce).
+json evaluate(const sim::Scenario& base, const PerceptionEvalOptions& o,
+              std::optional<sim::SceneCondition> condition) {
   const auto wall0 = std::chrono::steady_clock::now();
   perception::PalletDetectorConfig pconfig;
   pconfig.estimator = o.estimator;
   perception::PalletDetector detector(pconfig);
   std::vector<Band> bands{{1.0, 3.0}, {3.0, 5.0}, {5.0, 8.0}, {8.0, 30.0}, {0.0, 1.0}};
-  int pallet_trials = 0, tp = 0, fp_scans = 0, scans = 0;
+  Band within{1.0, 5.0};  // the target range, as one more summary
+  int pallet_trials = 0, tp = 0, fp_scans = 0, scans = 0, other_pallet_scans = 0;
   std::map<std::string, int> misses;
   std::vector<double> elapsed_us;
   std::unique_ptr<std::ofstream> out;
@@ -214,6 +245,12 @@ json run_perception_eval(const sim::Scenario& base, const PerceptionEvalOptions&
     std::mt19937_64 rng(sim::mix_seed(o.seed, static_cast<std::uint64_t>(trial), 2));
     std::uniform_real_distribution<double> u01(0.0, 1.0);
     const auto uniform = [&](double lo, double hi) { return lo + (hi - lo) * u01(rng); };
+    // The condition's own stream: drawing it does not move any other number of the trial.
+    std::mt19937_64 condition_rng(sim::mix_seed(o.seed, static_cast<std::uint64_t>(trial), 3));
+    const sim::PlacementSpread spread =
+        condition ? sim::placement_spread(*condition, {o.bearing_deg, o.yaw_deg})
+                  : sim::PlacementSpread{o.bearing_deg, o.yaw_deg};
+    const bool negative = condition && sim::info(*condition).negative;
 
     const bool on_truck = s.pallet && s.pallet->on == sim::Support::kTruck;
     // Truck placement override (the pallet on its bed moves with it).
@@ -241,15 +278,24 @@ json run_perception_eval(const sim::Scenario& base, const PerceptionEvalOptions&
       set_pallet_type(*s.pallet, o.pallet);
       if (o.range_m && !on_truck) {
         const double r = uniform((*o.range_m)[0], (*o.range_m)[1]);
-        const double b = heading_of(tine_pose) + uniform(-o.bearing_deg, o.bearing_deg) * kDeg;
+        const double b =
+            heading_of(tine_pose) + uniform(-spread.bearing_deg, spread.bearing_deg) * kDeg;
         const Eigen::Vector3d origin = tine_pose.translation();
         s.pallet->x_m = origin.x() + r * std::cos(b);
         s.pallet->y_m = origin.y() + r * std::sin(b);
-        s.pallet->yaw_rad = b + uniform(-o.yaw_deg, o.yaw_deg) * kDeg;
+        s.pallet->yaw_rad = b + uniform(-spread.yaw_deg, spread.yaw_deg) * kDeg;
       }
     }
+    if (condition) sim::apply_to_scenario(*condition, condition_rng, s);
 
-    const sim::Scene scene = sim::build_scene(s);
+    sim::Scene scene = sim::build_scene(s);
+    // Other pallets in the scene (a neighbour), site frame: finding one is not a false positive.
+    std::vector<Eigen::Vector2d> other_faces;
+    if (condition && s.pallet) {
+      other_faces = sim::complete_scene(*condition, condition_rng, *s.pallet,
+                                        sim::ConditionContext{tine_pose}, scene);
+    }
+    const bool pallet_present = s.pallet.has_value() && !negative;
     const sim::RayCaster caster(scene);
     const sim::LidarModel tine(caster, s.noise, 0);
     tine.render(tine_pose, static_cast<std::uint64_t>(trial), *scan);
@@ -291,45 +337,57 @@ json run_perception_eval(const sim::Scenario& base, const PerceptionEvalOptions&
     elapsed_us.push_back(
         std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count());
     const perception::PalletDetection* hit = nullptr;
-    bool false_positive = false;
+    bool false_positive = false, other_pallet = false;
     for (const auto& d : found) {
-      if (s.pallet && std::hypot(d.x_m - truth.x(), d.y_m - truth.y()) < 0.3) {
+      const auto near_other = [&] {
+        for (const Eigen::Vector2d& f : other_faces) {
+          const perception::Vec2 p = to_sensor(tine_pose, f.x(), f.y(), support);
+          if (std::hypot(d.x_m - p.x(), d.y_m - p.y()) < 0.3) return true;
+        }
+        return false;
+      };
+      if (pallet_present && std::hypot(d.x_m - truth.x(), d.y_m - truth.y()) < 0.3) {
         hit = &d;
+      } else if (near_other()) {
+        other_pallet = true;
       } else {
         false_positive = true;
       }
     }
     fp_scans += false_positive ? 1 : 0;
-    if (s.pallet) {
+    other_pallet_scans += other_pallet ? 1 : 0;
+    if (pallet_present) {
       ++pallet_trials;
       const double range = truth.norm();
-      Band* band = &bands.back();
+      std::vector<Band*> into{&bands.back()};  // the trial's range band, then 1-5 m if within
       for (Band& b : bands) {
         if (range >= b.lo && range < b.hi) {
-          band = &b;
+          into.front() = &b;
           break;
         }
       }
-      ++band->trials;
+      if (range >= within.lo && range < within.hi) into.push_back(&within);
       int columns = 0, clean_columns = 0;
       true_face_rays(scene, caster, tine, tine_pose, s.noise, face_all, face_clean, columns,
                      clean_columns);
-      band->all_columns_hit += columns >= 3 ? 1 : 0;
-      band->all_columns_clean += clean_columns >= 3 ? 1 : 0;
       const double sigma = s.noise.range_sigma_m;
       const perception::LineBound lb = perception::line_fit_bound(face_all, sigma);
       const perception::LineBound lc = perception::line_fit_bound(face_clean, sigma);
-      band->face_points.push_back(static_cast<double>(face_all.size()));
-      band->clean_points.push_back(static_cast<double>(face_clean.size()));
-      if (std::isfinite(lb.sigma_yaw_rad)) {
-        band->yaw_sigma.push_back(lb.sigma_yaw_rad);
-        band->depth_sigma.push_back(lb.sigma_offset_m);
-      } else {
-        ++band->unbounded;
-      }
-      if (std::isfinite(lc.sigma_yaw_rad)) band->yaw_sigma_clean.push_back(lc.sigma_yaw_rad);
-      if (hit) {
-        ++tp;
+      if (hit) ++tp;
+      for (Band* band : into) {
+        ++band->trials;
+        band->all_columns_hit += columns >= 3 ? 1 : 0;
+        band->all_columns_clean += clean_columns >= 3 ? 1 : 0;
+        band->face_points.push_back(static_cast<double>(face_all.size()));
+        band->clean_points.push_back(static_cast<double>(face_clean.size()));
+        if (std::isfinite(lb.sigma_yaw_rad)) {
+          band->yaw_sigma.push_back(lb.sigma_yaw_rad);
+          band->depth_sigma.push_back(lb.sigma_offset_m);
+        } else {
+          ++band->unbounded;
+        }
+        if (std::isfinite(lc.sigma_yaw_rad)) band->yaw_sigma_clean.push_back(lc.sigma_yaw_rad);
+        if (!hit) continue;
         ++band->detected;
         const perception::Vec2 n{std::cos(truth_yaw), std::sin(truth_yaw)};
         const perception::Vec2 along{-n.y(), n.x()};
@@ -338,7 +396,8 @@ json run_perception_eval(const sim::Scenario& base, const PerceptionEvalOptions&
         band->depth.push_back(std::abs(n.dot(e)));
         band->yaw.push_back(std::abs(wrap(hit->yaw_rad - truth_yaw)));
         band->width.push_back(std::abs(hit->width_m - truth_width));
-      } else {
+      }
+      if (!hit) {
         ++misses[voi && !single.detected ? std::string(single.reason)
                                          : std::string("no detection at the pallet")];
       }
@@ -388,6 +447,7 @@ json run_perception_eval(const sim::Scenario& base, const PerceptionEvalOptions&
   report["scans"] = scans;
   report["false_positive_scans"] = fp_scans;
   report["false_positive_rate"] = scans > 0 ? static_cast<double>(fp_scans) / scans : 0.0;
+  if (condition) report["other_pallet_scans"] = other_pallet_scans;
   if (pallet_trials > 0) {
     json p;
     p["trials"] = pallet_trials;
@@ -395,29 +455,10 @@ json run_perception_eval(const sim::Scenario& base, const PerceptionEvalOptions&
     p["detection_rate"] = static_cast<double>(tp) / pallet_trials;
     json jb = json::array();
     for (const Band& b : bands) {
-      if (b.trials == 0) continue;
-      jb.push_back(
-          {{"range_m", {b.lo, b.hi}},
-           {"trials", b.trials},
-           {"detected", b.detected},
-           {"detection_rate", static_cast<double>(b.detected) / b.trials},
-           {"lateral_error_m", percentiles(b.lateral)},
-           {"depth_error_m", percentiles(b.depth)},
-           {"yaw_error_deg", percentiles(b.yaw, 1.0 / kDeg)},
-           {"width_error_m", percentiles(b.width)},
-           {"bound",
-            {{"face_points", percentiles(b.face_points)},
-             {"clean_face_points", percentiles(b.clean_points)},
-             {"unbounded_trials", b.unbounded},
-             {"all_columns_hit_rate", static_cast<double>(b.all_columns_hit) / b.trials},
-             {"all_columns_clean_rate", static_cast<double>(b.all_columns_clean) / b.trials},
-             {"yaw_1_96_sigma_deg", percentiles(b.yaw_sigma, 1.96 / kDeg)},
-             {"yaw_p95_deg", mixture_p95(b.yaw_sigma) / kDeg},
-             {"yaw_clean_1_96_sigma_deg", percentiles(b.yaw_sigma_clean, 1.96 / kDeg)},
-             {"yaw_clean_p95_deg", mixture_p95(b.yaw_sigma_clean) / kDeg},
-             {"depth_1_96_sigma_m", percentiles(b.depth_sigma, 1.96)}}}});
+      if (b.trials > 0) jb.push_back(band_json(b));
     }
     p["bands"] = jb;
+    if (within.trials > 0) p["within_1_5_m"] = band_json(within);
     p["misses"] = misses;
     report["pallet"] = p;
   }
@@ -440,6 +481,74 @@ json run_perception_eval(const sim::Scenario& base, const PerceptionEvalOptions&
   report["wall_s"] =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   return report;
+}
+
+}  // namespace
+
+json run_perception_eval(const sim::Scenario& base, const PerceptionEvalOptions& o) {
+  if (o.conditions.empty()) return evaluate(base, o, std::nullopt);
+  const auto wall0 = std::chrono::steady_clock::now();
+  json report;
+  report["trials"] = o.trials;
+  report["seed"] = o.seed;
+  report["estimator"] = o.estimator == perception::FaceEstimator::kHough ? "hough" : "edgefind";
+  report["voi"] = o.use_voi;
+  json rows = json::array();
+  for (const sim::SceneCondition c : o.conditions) {
+    json r = evaluate(base, o, c);
+    const sim::SceneConditionInfo& i = sim::info(c);
+    r["condition"] = i.name;
+    r["description"] = i.description;
+    r["negative"] = i.negative;
+    rows.push_back(std::move(r));
+  }
+  report["conditions"] = std::move(rows);
+  report["wall_s"] =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+  return report;
+}
+
+std::string conditions_table(const json& report) {
+  std::string out =
+      fmt::format("{:<18} {:>6} {:>7} {:>7} {:>7} {:>8} {:>8} {:>8} {:>6} {:>5}  {}\n", "condition",
+                  "scans", "det%", "1-5m%", "5-8m%", "lat95mm", "yaw95deg", "bound95", "fp%",
+                  "other", "most common miss");
+  const auto rate = [](const json& j) {
+    return j.is_object() ? fmt::format("{:.1f}", 100.0 * j.value("detection_rate", 0.0))
+                         : std::string("-");
+  };
+  for (const json& c : report.value("conditions", json::array())) {
+    std::string all = "-", near = "-", far = "-", lateral = "-", yaw = "-", bound = "-";
+    std::string miss;
+    if (c.contains("pallet")) {
+      const json& p = c["pallet"];
+      all = rate(p);
+      for (const json& b : p["bands"]) {
+        if (b["range_m"][0] == 5.0) far = rate(b);
+      }
+      if (p.contains("within_1_5_m")) {
+        const json& w = p["within_1_5_m"];
+        near = rate(w);
+        if (w["lateral_error_m"].is_object())
+          lateral = fmt::format("{:.1f}", 1000.0 * w["lateral_error_m"]["p95"].get<double>());
+        if (w["yaw_error_deg"].is_object())
+          yaw = fmt::format("{:.2f}", w["yaw_error_deg"]["p95"].get<double>());
+        bound = fmt::format("{:.2f}", w["bound"]["yaw_p95_deg"].get<double>());
+      }
+      int most = 0;
+      for (const auto& [reason, count] : p["misses"].items()) {
+        if (count.get<int>() > most) {
+          most = count.get<int>();
+          miss = fmt::format("{} ({})", reason, most);
+        }
+      }
+    }
+    out += fmt::format("{:<18} {:>6} {:>7} {:>7} {:>7} {:>8} {:>8} {:>8} {:>6.2f} {:>5}  {}\n",
+                       c.value("condition", ""), c.value("scans", 0), all, near, far, lateral, yaw,
+                       bound, 100.0 * c.value("false_positive_rate", 0.0),
+                       c.value("other_pallet_scans", 0), miss);
+  }
+  return out;
 }
 
 }  // namespace forklift::app

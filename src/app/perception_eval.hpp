@@ -8,9 +8,11 @@
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "perception/pallet_detector.hpp"
 #include "sim/scenario.hpp"
+#include "sim/scene_conditions.hpp"
 
 namespace forklift::app {
 
@@ -38,9 +40,16 @@ struct PerceptionEvalOptions {
   std::optional<std::array<double, 2>> truck_height_m;
   double truck_sensor_height_m = 1.0;
   std::string out_scans;  // when set, every rendered tine scan is written here (JSON Lines + voi)
+  // Conditions of a real yard (sim/scene_conditions.hpp), each evaluated on its own over every
+  // trial; empty: the scenario as it is, and the report has no "conditions".
+  std::vector<sim::SceneCondition> conditions;
 };
 
 // The report (docs/perception.md describes every field).
 nlohmann::json run_perception_eval(const sim::Scenario& base, const PerceptionEvalOptions& options);
+// One line per condition of a report made with conditions: detection rates (all, 1-5 m, 5-8 m),
+// the 1-5 m lateral and yaw p95 with the yaw bound, false positives, other pallets found, and
+// the most common miss.
+std::string conditions_table(const nlohmann::json& report);
 
 }  // namespace forklift::app

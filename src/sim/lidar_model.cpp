@@ -59,7 +59,7 @@ LidarModel::LidarModel(const RayCaster& caster, const NoiseSpec& noise, std::uin
   }
 }
 
-void LidarModel::cast_all(const Eigen::Isometry3d& pose, hokuyo::Scan& out) const {
+void LidarModel::cast_all(const Eigen::Isometry3d& pose, hokuyo::Scan& out, float* signal) const {
   const std::uint16_t n = geometry_.steps();
   out.sensor_id = sensor_id_;
   out.first_step = geometry_.amin;
@@ -77,6 +77,7 @@ void LidarModel::cast_all(const Eigen::Isometry3d& pose, hokuyo::Scan& out) cons
     const Ray ray{origin, r * beams_[i]};
     const Hit hit = caster_.cast(ray, noise_.max_range_m);
     out.extra_echoes_m[i] = {kNaN, kNaN};
+    if (signal) signal[i] = 0.0f;
     if (!hit.hit()) {
       out.ranges_m[i] = kNaN;
       out.codes[i] = hokuyo::RangeCode::kNoObject;
@@ -90,8 +91,9 @@ void LidarModel::cast_all(const Eigen::Isometry3d& pose, hokuyo::Scan& out) cons
       out.codes[i] = hokuyo::RangeCode::kValid;
       // A diffuse surface: brighter when near and seen face-on.
       const double cos_incidence = std::abs(hit.normal.dot(ray.direction));
-      out.intensities[i] = static_cast<float>(std::round(
-          200.0 + 9000.0 * hit.reflectivity * cos_incidence / (1.0 + 0.1 * hit.distance_m)));
+      const double strength = hit.reflectivity * cos_incidence / (1.0 + 0.1 * hit.distance_m);
+      out.intensities[i] = static_cast<float>(std::round(200.0 + 9000.0 * strength));
+      if (signal) signal[i] = static_cast<float>(strength);
     }
   }
 }
@@ -102,7 +104,8 @@ void LidarModel::render_truth(const Eigen::Isometry3d& sensor_pose, hokuyo::Scan
 
 void LidarModel::render(const Eigen::Isometry3d& sensor_pose, std::uint64_t scan_index,
                         hokuyo::Scan& out) const {
-  cast_all(sensor_pose * extrinsic_error_, out);
+  std::array<float, hokuyo::kMaxSteps> signal{};
+  cast_all(sensor_pose * extrinsic_error_, out, signal.data());
   const std::uint16_t n = out.count;
   // Counter-based randomness: every (scan, step, purpose) has its own numbers, so a beam's noise
   // does not depend on which other beams hit something, and only beams that need noise pay.
@@ -127,8 +130,22 @@ void LidarModel::render(const Eigen::Isometry3d& sensor_pose, std::uint64_t scan
     out.ranges_m = mixed;
   }
   for (std::uint16_t i = 0; i < n; ++i) {
+    // Sunlight and dust: a spurious range short of whatever the beam would have hit. Drawn from
+    // purposes of their own (6, 7), so the other noise of a beam does not change with it.
+    if (noise_.spurious_returns > 0.0 && uniform(i, 6) < noise_.spurious_returns) {
+      const double far = out.valid(i) ? out.ranges_m[i] : noise_.max_range_m;
+      out.ranges_m[i] = static_cast<float>(
+          noise_.near_limit_m + uniform(i, 7) * std::max(0.0, far - noise_.near_limit_m));
+      out.codes[i] = hokuyo::RangeCode::kValid;
+      out.intensities[i] = 300.0f;
+      continue;
+    }
     if (!out.valid(i)) continue;
-    if (noise_.dropout > 0.0 && uniform(i, 3) < noise_.dropout) {
+    // Purposes 0-7 of a step are taken; the weak-return draw uses a step number no scan has.
+    constexpr std::uint64_t kBeyondAnyStep = 1u << 20;
+    const bool weak = noise_.weak_return_signal > 0.0 &&
+                      uniform(kBeyondAnyStep + i, 0) * noise_.weak_return_signal > signal[i];
+    if (weak || (noise_.dropout > 0.0 && uniform(i, 3) < noise_.dropout)) {
       out.ranges_m[i] = kNaN;
       out.codes[i] = hokuyo::RangeCode::kNoObject;
       out.intensities[i] = 0.0f;

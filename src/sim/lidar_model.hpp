@@ -64,7 +64,8 @@ class LidarModel {
   [[nodiscard]] std::uint32_t sensor_id() const { return sensor_id_; }
 
  private:
-  void cast_all(const Eigen::Isometry3d& pose, hokuyo::Scan& out) const;
+  // `signal`, when given, receives each step's return signal (NoiseSpec::weak_return_signal).
+  void cast_all(const Eigen::Isometry3d& pose, hokuyo::Scan& out, float* signal = nullptr) const;
 
   const RayCaster& caster_;
   NoiseSpec noise_;

@@ -280,6 +280,8 @@ void read_noise(const toml::table& raw, const std::string& file, NoiseSpec& n) {
   t.non_negative("range_sigma_m", n.range_sigma_m);
   t.non_negative("range_sigma_far_m", n.range_sigma_far_m);
   t.probability("dropout", n.dropout);
+  t.non_negative("weak_return_signal", n.weak_return_signal);
+  t.probability("spurious_returns", n.spurious_returns);
   t.boolean("mixed_pixels", n.mixed_pixels);
   t.probability("mixed_pixel_probability", n.mixed_pixel_probability);
   t.positive("mixed_pixel_min_jump_m", n.mixed_pixel_min_jump_m);

@@ -121,6 +121,13 @@ struct NoiseSpec {
   double extrinsic_pitch_sigma_deg = 0.0;
   double extrinsic_roll_sigma_deg = 0.0;
   double extrinsic_offset_sigma_m = 0.0;
+  // Weak returns (a wet or black face): a return's signal is reflectivity x cos(incidence) /
+  // (1 + 0.1 distance/m), the shape of the simulated intensity; below this signal a beam returns
+  // with probability signal / weak_return_signal. 0 = every return is strong enough.
+  double weak_return_signal = 0.0;
+  // Sunlight or dust: the probability that a beam reports a spurious range, uniform between the
+  // near limit and what it would have hit (or the maximum range).
+  double spurious_returns = 0.0;
   double near_limit_m = 0.1;  // closer returns report "too near" (UTM-30LX: 0.1-30 m)
   double max_range_m = 30.0;  // farther returns report "no object"
   std::uint64_t seed = 1;

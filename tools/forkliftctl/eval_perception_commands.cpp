@@ -29,6 +29,8 @@ void add_eval_perception_commands(CLI::App& app, CommandRegistry& registry) {
   CLI::App* sim = command_group(app, "sim", "simulated devices");
   struct Options {
     std::string scenario, estimator = "edgefind", range, truck_range, truck_height, out;
+    std::vector<std::string> conditions;
+    bool table = false;
     bool json = false, no_voi = false, no_extrinsic = false;
     forklift::app::PerceptionEvalOptions eval;
   };
@@ -54,9 +56,18 @@ void add_eval_perception_commands(CLI::App& app, CommandRegistry& registry) {
   cmd->add_option("--truck-yaw-deg", o->eval.truck_yaw_deg, "bed heading within +- this");
   cmd->add_option("--truck-sensor-height", o->eval.truck_sensor_height_m,
                   "height of the vertical lidars above the ground, m");
+  std::string names;
+  for (const auto& c : forklift::sim::scene_conditions()) {
+    names += (names.empty() ? "" : ", ") + std::string(c.name);
+  }
+  cmd->add_option("--condition", o->conditions,
+                  "evaluate under this condition of a yard, each on its own (repeatable; 'all' "
+                  "for every one): " +
+                      names);
+  cmd->add_flag("--table", o->table, "print one line per condition instead of the JSON report");
   cmd->add_option("--out", o->out, "write every rendered tine scan to this JSON Lines file");
   cmd->add_flag("--json", o->json, "print the report as JSON (default: indented JSON)");
-  registry.on(cmd, [o] {
+  registry.on(cmd, [o, names] {
     forklift::app::PerceptionEvalOptions eval = o->eval;
     eval.estimator = o->estimator == "hough" ? forklift::perception::FaceEstimator::kHough
                                              : forklift::perception::FaceEstimator::kEdgeFind;
@@ -66,6 +77,24 @@ void add_eval_perception_commands(CLI::App& app, CommandRegistry& registry) {
     eval.truck_range_m = parse_pair(o->truck_range, "--truck-range");
     eval.truck_height_m = parse_pair(o->truck_height, "--truck-height");
     eval.out_scans = o->out;
+    for (const std::string& name : o->conditions) {
+      if (name == "all") {
+        for (const auto& c : forklift::sim::scene_conditions())
+          eval.conditions.push_back(c.condition);
+        continue;
+      }
+      const auto c = forklift::sim::scene_condition_from_name(name);
+      if (!c) {
+        std::cerr << "forkliftctl: --condition: unknown condition '" << name
+                  << "' (one of: " << names << ", all)\n";
+        return 2;
+      }
+      eval.conditions.push_back(*c);
+    }
+    if (o->table && eval.conditions.empty()) {
+      std::cerr << "forkliftctl: --table needs --condition\n";
+      return 2;
+    }
     forklift::sim::Scenario scenario;
     try {
       scenario = forklift::sim::load_scenario(o->scenario);
@@ -74,7 +103,11 @@ void add_eval_perception_commands(CLI::App& app, CommandRegistry& registry) {
       return 2;
     }
     const auto report = forklift::app::run_perception_eval(scenario, eval);
-    std::cout << (o->json ? report.dump() : report.dump(2)) << '\n';
+    if (o->table) {
+      std::cout << forklift::app::conditions_table(report);
+    } else {
+      std::cout << (o->json ? report.dump() : report.dump(2)) << '\n';
+    }
     return 0;
   });
 }
