@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "perception/face_runs.hpp"
+
 namespace forklift::perception {
 
 namespace {
@@ -10,6 +12,10 @@ namespace {
 constexpr const char* kFewVoiPoints = "too few points in the volume of interest";
 constexpr const char* kFewFacePoints = "too few points on the face";
 constexpr const char* kEdgeFailed = "no edge found";
+constexpr const char* kManySlots =
+    "more than two slot-wide gaps along the face line and no three columns make a pallet";
+constexpr const char* kPeriodic =
+    "columns repeat on both sides of every candidate face (a fence or a row of posts)";
 
 // Point spacing along a face at `centre` with unit normal `n`, for beams `increment` apart.
 double face_spacing(const Vec2& centre, const Vec2& n, double increment) {
@@ -40,6 +46,7 @@ PalletDetection PalletDetector::detect(const hokuyo::Scan& scan, const Voi& voi)
 
 PalletDetection PalletDetector::detect_points(const PointSet& points, const Voi& voi,
                                               double angle_increment_rad) {
+  all_points_ = points;
   PointSet in_voi{voi_pts_, voi_steps_, 0};
   cull_to_voi(points, voi, in_voi);
   if (in_voi.size < config_.min_points) {
@@ -292,26 +299,141 @@ PalletDetection PalletDetector::detect_edgefind(const PointSet& voi_points, cons
       hi = any ? std::max(hi, t) : t;
       any = true;
     }
-    box_count_ = 0;
-    for (std::size_t i = 0; i < voi_points.size; ++i) {
-      const Vec2 q = voi_points.points[i] - fm;
-      const double t = u.dot(q);
-      if (std::abs(n.dot(q)) <= half_depth && t >= lo - config_.box_margin_m &&
-          t <= hi + config_.box_margin_m) {
-        box_pts_[box_count_++] = voi_points.points[i];
+    // What else stands in the face's plane (a rack upright, the next pallet, a post) is more
+    // runs of returns along the line: with more than three, each three consecutive runs are a
+    // candidate face, and the most typical one the classifier accepts is the pallet.
+    // The runs are taken from the whole scan, a face width beyond the candidate region on each
+    // side: whether columns repeat beyond a candidate face is decided on what is really there,
+    // not on what the volume of interest happens to cut off. Candidate faces must be centred in
+    // the volume of interest.
+    std::size_t on_line_count = 0;
+    const double run_reach = reach + config_.classifier.face_width.max;
+    for (const Vec2& p : all_points_.view()) {
+      const Vec2 q = p - fm;
+      if (std::abs(n.dot(q)) <= on_line && std::abs(u.dot(q)) <= run_reach) {
+        residual_[on_line_count++] = u.dot(q);
       }
     }
+    const std::size_t runs = split_into_runs(std::span<double>(residual_.data(), on_line_count),
+                                             run_gap(spacing), runs_);
+    if (runs > 3 && runs <= runs_.size()) {
+      PalletDetection best;
+      const char* periodic_reason = nullptr;
+      for (std::size_t i = 0; i + 2 < runs; ++i) {
+        const Vec2 middle = fm + u * (0.5 * (runs_[i].lo_m + runs_[i + 2].hi_m));
+        if ((middle - Vec2{voi.x_m, voi.y_m}).norm() > voi.radius_m) continue;
+        PalletDetection t = d;
+        if (!face_from_runs(cand, fm, n, i, half_depth, increment, voi_points, t)) continue;
+        if (periodic_beyond(i, runs, t.features.spacing_m)) {
+          periodic_reason = kPeriodic;
+          continue;
+        }
+        if (!best.detected || t.classification.score < best.classification.score) best = t;
+      }
+      if (best.detected) {
+        best.face_runs = runs;
+        return best;
+      }
+      if (periodic_reason) {
+        d.reason = periodic_reason;
+        d.face_runs = runs;
+        return d;
+      }
+      // No three runs make a pallet. The whole extent still may (a column split in two by
+      // dropouts), but not when it holds more than the two slot-wide gaps of one face.
+      std::size_t wide_gaps = 0;
+      for (std::size_t i = 0; i + 1 < runs; ++i) {
+        const double gap = runs_[i + 1].lo_m - runs_[i].hi_m;
+        if (runs_[i].hi_m >= lo && runs_[i + 1].lo_m <= hi &&
+            gap >= config_.classifier.slot_width.min - spacing) {
+          ++wide_gaps;
+        }
+      }
+      if (wide_gaps > 2) {
+        d.reason = kManySlots;
+        d.face_runs = runs;
+        return d;
+      }
+    }
+    d.face_runs = runs;
+    fill_box(voi_points, fm, n, u, lo, hi, half_depth);
     d.face_points = box_count_;
     centre = fm + u * (0.5 * (lo + hi));
     width = hi - lo + spacing;
   }
+  finish(centre, n, width, spacing, d);
+  return d;
+}
+
+bool PalletDetector::face_from_runs(std::span<const Vec2> cand, const Vec2& origin, const Vec2& n,
+                                    std::size_t first, double half_depth, double increment,
+                                    const PointSet& voi_points, PalletDetection& d) {
+  // The line again, through the returns of these three runs only: a neighbour or a post in
+  // nearly the same plane must not tilt it.
+  const Vec2 u{-n.y(), n.x()};
+  const double lo = runs_[first].lo_m, hi = runs_[first + 2].hi_m;
+  const double tol = std::max(2.5 * config_.range_sigma_m, 0.005);
+  std::size_t k = 0;
+  for (const Vec2& p : cand) {
+    const Vec2 q = p - origin;
+    const double t = u.dot(q);
+    if (t >= lo && t <= hi && std::abs(n.dot(q)) <= tol) col_pts_[k++] = p;
+  }
+  Vec2 fn = n, fm = origin;
+  if (const auto fit = line_fit(std::span<const Vec2>(col_pts_.data(), k));
+      k >= config_.min_face_points && fit) {
+    fn = fit->normal.dot(n) < 0.0 ? Vec2(-fit->normal) : fit->normal;
+    fm = fit->midpoint;
+  }
+  const Vec2 fu{-fn.y(), fn.x()};
+  // The runs' ends measured along the new line.
+  const double shift = fu.dot(origin - fm);
+  const double new_lo = lo + shift, new_hi = hi + shift;
+  fill_box(voi_points, fm, fn, fu, new_lo, new_hi, half_depth);
+  d.face_points = box_count_;
+  const double spacing = face_spacing(fm, fn, increment);
+  finish(fm + fu * (0.5 * (new_lo + new_hi)), fn, new_hi - new_lo + spacing, spacing, d);
+  return d.detected;
+}
+
+bool PalletDetector::periodic_beyond(std::size_t first, std::size_t runs, double spacing) const {
+  // A fence (or any row of posts) repeats its column and gap on both sides of any three posts;
+  // a pallet's neighbours do not, unless they stand exactly a slot away with columns of its
+  // width. Both sides must repeat, within a tolerance of a few centimetres.
+  if (first == 0 || first + 3 >= runs) return false;
+  // Two spacings: each run's end is known to within one spacing.
+  const double tolerance = std::max(0.03, 2.0 * spacing);
+  const auto width = [this](std::size_t i) { return runs_[i].hi_m - runs_[i].lo_m; };
+  const auto gap = [this](std::size_t i) { return runs_[i + 1].lo_m - runs_[i].hi_m; };
+  const bool right = std::abs(gap(first - 1) - gap(first)) < tolerance &&
+                     std::abs(width(first - 1) - width(first)) < tolerance;
+  const bool left = std::abs(gap(first + 2) - gap(first + 1)) < tolerance &&
+                    std::abs(width(first + 3) - width(first + 2)) < tolerance;
+  return right && left;
+}
+
+void PalletDetector::fill_box(const PointSet& voi_points, const Vec2& origin, const Vec2& n,
+                              const Vec2& u, double lo, double hi, double half_depth) {
+  box_count_ = 0;
+  for (std::size_t i = 0; i < voi_points.size; ++i) {
+    const Vec2 q = voi_points.points[i] - origin;
+    const double t = u.dot(q);
+    if (std::abs(n.dot(q)) <= half_depth && t >= lo - config_.box_margin_m &&
+        t <= hi + config_.box_margin_m) {
+      box_pts_[box_count_++] = voi_points.points[i];
+    }
+  }
+}
+
+void PalletDetector::finish(Vec2 centre, Vec2 n, double width, double spacing, PalletDetection& d) {
+  Vec2 u{-n.y(), n.x()};
   d.features.face_width = width;
   d.features.spacing_m = spacing;
-  if (!measure_slots(centre, u, spacing, d.features, d.reason)) return d;
+  if (!measure_slots(centre, u, spacing, d.features, d.reason)) return;
   d.classification = classify(d.features, config_.classifier);
   if (!d.classification.accepted) {
     d.reason = d.classification.rejection.reason;
-    return d;
+    return;
   }
   const bool stringer =
       config_.classifier.types[static_cast<std::size_t>(d.classification.type_index)].stringer;
@@ -332,7 +454,6 @@ PalletDetection PalletDetector::detect_edgefind(const PointSet& voi_points, cons
   d.width_m = width;
   d.left = {d.features.slot_center_left - shift, d.features.slot_width_left};
   d.right = {d.features.slot_center_right - shift, d.features.slot_width_right};
-  return d;
 }
 
 PalletDetection PalletDetector::detect_hough(const PointSet& voi_points, const Voi& voi,
@@ -343,10 +464,9 @@ PalletDetection PalletDetector::detect_hough(const PointSet& voi_points, const V
   const double normal_span =
       voi.has_normal ? voi.normal_half_span_rad : config_.sweep_half_span_rad;
   const double range = c.norm();
-  const auto face =
-      hough_.estimate(voi_points.view(), bearing - normal_span, bearing + normal_span,
-                      std::max(0.0, range - voi.radius_m),
-                      range + voi.radius_m, range * std::abs(increment));
+  const auto face = hough_.estimate(voi_points.view(), bearing - normal_span, bearing + normal_span,
+                                    std::max(0.0, range - voi.radius_m), range + voi.radius_m,
+                                    range * std::abs(increment));
   if (!face) {
     d.reason = face.error().what;
     return d;

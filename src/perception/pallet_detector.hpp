@@ -11,6 +11,7 @@
 #include "hokuyo/scan.hpp"
 #include "perception/classifier.hpp"
 #include "perception/closest_edge.hpp"
+#include "perception/face_runs.hpp"
 #include "perception/hough_estimator.hpp"
 #include "perception/scan_points.hpp"
 
@@ -81,6 +82,9 @@ struct PalletDetection {
   Classification classification;
   std::size_t voi_points = 0;
   std::size_t face_points = 0;
+  // Runs of returns along the refined face line (face_runs.hpp): 3 for a clean face; more when
+  // something stands beside it in its plane (then the best three consecutive ones were taken).
+  std::size_t face_runs = 0;
 };
 
 class PalletDetector {
@@ -104,6 +108,20 @@ class PalletDetector {
   PalletDetection detect_hough(const PointSet& voi_points, const Voi& voi, double increment);
   bool measure_slots(const Vec2& centre, const Vec2& along, double spacing, PalletFeatures& f,
                      const char*& reason);
+  // box_pts_: the VOI returns within half_depth of the line through `origin` (normal n, along
+  // u) and between lo and hi along it, plus the box margin.
+  void fill_box(const PointSet& voi_points, const Vec2& origin, const Vec2& n, const Vec2& u,
+                double lo, double hi, double half_depth);
+  // The face made of runs_[first .. first + 2]: the line refitted on their returns, the box,
+  // then finish(); true when it was accepted.
+  bool face_from_runs(std::span<const Vec2> cand, const Vec2& origin, const Vec2& n,
+                      std::size_t first, double half_depth, double increment,
+                      const PointSet& voi_points, PalletDetection& d);
+  // Whether the runs on both sides of runs_[first .. first + 2] repeat its columns and gaps.
+  [[nodiscard]] bool periodic_beyond(std::size_t first, std::size_t runs, double spacing) const;
+  // From a face (centre, normal, width) with box_pts_ filled: slots, classification, the column
+  // refit and the output fields of `d`.
+  void finish(Vec2 centre, Vec2 n, double width, double spacing, PalletDetection& d);
   // The column refit (refit_columns); false (and n, c unchanged) when a column has no front.
   bool refit_by_columns(const PalletFeatures& f, Vec2& centre, Vec2& n);
 
@@ -115,6 +133,8 @@ class PalletDetector {
   std::vector<std::uint16_t> voi_steps_;
   std::vector<double> residual_;
   std::vector<Vec2> col_pts_;
+  std::array<FaceRun, 24> runs_{};
+  PointSet all_points_;  // the whole scan of the current detect_points() call
   std::size_t box_count_ = 0;
   std::array<PalletDetection, kMaxDetections> found_{};
   std::size_t found_count_ = 0;

@@ -81,6 +81,7 @@ json detection_json(std::size_t index, const fp::PalletDetection& d, double elap
   j["features"] = features_json(d.features);
   j["voi_points"] = d.voi_points;
   j["face_points"] = d.face_points;
+  j["face_runs"] = d.face_runs;
   j["elapsed_us"] = elapsed_us;
   return j;
 }

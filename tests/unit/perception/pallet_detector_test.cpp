@@ -256,6 +256,74 @@ TEST(PalletDetector, HoughEstimatorFindsTheSameFace) {
   EXPECT_STREQ(d.reason, kTooFewSegments);
 }
 
+// Rack uprights (0.1 m square) stand 0.08 m beside an EPAL, their fronts in its face plane:
+// the face is the pallet's three columns, not the uprights too.
+TEST(PalletDetector, UprightsBesideTheFaceAreNotPartOfIt) {
+  PalletDetector detector;
+  std::mt19937_64 rng(5);
+  int found = 0;
+  for (int k = 0; k < 20; ++k) {
+    testing::Scene scene;
+    const double yaw = (k % 5 - 2) * 4.0 * kDeg;
+    const Vec2 face{2.5 + 0.1 * k, -0.2};
+    const Vec2 t{std::cos(yaw), std::sin(yaw)}, s{-t.y(), t.x()};
+    scene.add_pallet(testing::epal_long(), face, yaw);
+    for (double side : {1.0, -1.0}) {
+      scene.add_box(face + s * (side * (0.6 + 0.08 + 0.05)) + t * 0.05, yaw + 0.5 * 3.14159265,
+                    0.05, 0.05);
+    }
+    const auto scan = testing::render(scene, {}, rng);
+    const auto d = detector.detect(*scan, {face.x() + 0.1, face.y() - 0.1, 1.0});
+    if (!d.detected) continue;
+    ++found;
+    EXPECT_STREQ(d.classification.type, "epal-long");
+    EXPECT_NEAR(d.width_m, 1.2, 0.03);
+    EXPECT_NEAR(s.dot(Vec2{d.x_m, d.y_m} - face), 0.0, 0.015);
+    EXPECT_NEAR(wrap(d.yaw_rad - yaw), 0.0, 1.0 * kDeg);
+    EXPECT_EQ(d.face_runs, 5u);  // two uprights and three columns
+  }
+  EXPECT_GE(found, 19);
+}
+
+// A second EPAL in the same row, 0.1 m away: with a volume of interest on the first, the first.
+TEST(PalletDetector, ANeighbourInTheRowIsNotMergedIntoTheFace) {
+  PalletDetector detector;
+  std::mt19937_64 rng(6);
+  int found = 0;
+  for (int k = 0; k < 20; ++k) {
+    testing::Scene scene;
+    const Vec2 face{3.0, 0.1 * (k % 4)};
+    const double side = k % 2 == 0 ? 1.0 : -1.0;
+    scene.add_pallet(testing::epal_long(), face, 0.0);
+    scene.add_pallet(testing::epal_long(), face + Vec2{0.02, side * 1.3}, 2.0 * kDeg);
+    const auto scan = testing::render(scene, {}, rng);
+    const auto d = detector.detect(*scan, {face.x(), face.y() + side * 0.15, 1.0});
+    if (!d.detected) continue;
+    ++found;
+    EXPECT_NEAR(d.y_m, face.y(), 0.015) << k;
+    EXPECT_NEAR(d.width_m, 1.2, 0.03) << k;
+    EXPECT_NEAR(d.yaw_rad, 0.0, 1.0 * kDeg) << k;
+    EXPECT_GE(d.face_runs, 4u);
+  }
+  EXPECT_GE(found, 19);
+}
+
+// A fence of 0.05 m posts every 0.4 m looks like a GMA face (35-50 mm columns, 0.35-0.46 m
+// slots) three posts at a time; it repeats on both sides, a pallet does not.
+TEST(PalletDetector, AFenceIsNotAPallet) {
+  PalletDetector detector;
+  std::mt19937_64 rng(7);
+  for (int k = 0; k < 20; ++k) {
+    testing::Scene scene;
+    const double x = 2.0 + 0.2 * k;
+    for (double y = -2.0 + 0.01 * k; y < 2.0; y += 0.45) scene.add_box({x, y}, 0.0, 0.025, 0.025);
+    const auto scan = testing::render(scene, {}, rng);
+    const auto d = detector.detect(*scan, {x, 0.0, 1.0});
+    EXPECT_FALSE(d.detected) << k << ": " << d.classification.type << " width " << d.width_m;
+    EXPECT_GT(d.face_runs, 3u);
+  }
+}
+
 TEST(PalletDetector, DoesNotAllocatePerScan) {
   PalletDetector edge;
   PalletDetectorConfig hc;
