@@ -114,7 +114,9 @@ Result<void> SocketCanBus::send(const CanFrame& frame) {
   // and POLLOUT does not cover it (it reports socket buffer room): so wait on POLLOUT first, and
   // sleep in short steps when poll says ready but the queue is still full. Never spin.
   constexpr double kSleepStep_s = 0.0001;
-  const double deadline = clock_s(CLOCK_MONOTONIC) + options_.send_retry_budget_s;
+  // The retry budget starts at the first refused write: the common case (the frame is queued at
+  // once) then costs one system call, not two.
+  double deadline = -1.0;
   bool slept_on_poll = false;
   for (;;) {
     const ssize_t n = ::write(fd_.get(), &raw, sizeof raw);
@@ -137,7 +139,9 @@ Result<void> SocketCanBus::send(const CanFrame& frame) {
       ++stats_.tx_dropped;
       return Error{ErrorCode::kIo, e, "CAN write failed"};
     }
-    const double remaining = deadline - clock_s(CLOCK_MONOTONIC);
+    const double now = clock_s(CLOCK_MONOTONIC);
+    if (deadline < 0.0) deadline = now + options_.send_retry_budget_s;
+    const double remaining = deadline - now;
     if (remaining <= 0.0) {
       ++stats_.tx_dropped;
       return Error{ErrorCode::kDropped, e, "CAN transmit queue full, frame dropped"};
@@ -196,6 +200,23 @@ void SocketCanBus::decode_error_frame(std::uint32_t can_id, std::span<const std:
   }
 }
 
+double SocketCanBus::clock_offset(double realtime_stamp_s, double mono_now_s) {
+  // Measuring the offset takes three to nine clock reads, each a system call under UML: per
+  // frame that was most of the receive path's cost. It is kept and measured again when it is
+  // older than 0.1 s (an NTP slew moves it by at most 50 us in that time) or when it would put
+  // the frame in the future or more than 0.1 s in the past (the clock was stepped).
+  constexpr double kMaxAge = 0.1;
+  const double candidate = realtime_stamp_s - offset_s_;
+  if (offset_measured_ && mono_now_s - offset_at_s_ < kMaxAge && candidate <= mono_now_s &&
+      candidate >= mono_now_s - kMaxAge) {
+    return offset_s_;
+  }
+  offset_s_ = realtime_minus_monotonic_s();
+  offset_at_s_ = mono_now_s;
+  offset_measured_ = true;
+  return offset_s_;
+}
+
 Result<std::optional<CanEvent>> SocketCanBus::receive() {
   if (pending_count_ > 0) {
     CanEvent ev = pending_[pending_head_];
@@ -234,7 +255,7 @@ Result<std::optional<CanEvent>> SocketCanBus::receive() {
       std::array<timespec, 3> ts{};
       std::memcpy(ts.data(), CMSG_DATA(c), sizeof ts);
       if (ts[0].tv_sec != 0 || ts[0].tv_nsec != 0) {
-        stamp = std::min(mono_now, to_seconds(ts[0]) - realtime_minus_monotonic_s());
+        stamp = std::min(mono_now, to_seconds(ts[0]) - clock_offset(to_seconds(ts[0]), mono_now));
       }
     } else if (c->cmsg_type == SO_RXQ_OVFL) {
       std::uint32_t drops = 0;

@@ -20,6 +20,7 @@ sock=$work/ctl.sock
 sed -e 's|^can = .*|can = "socketcan:vcan0"|' -e "s|^socket = .*|socket = \"$sock\"|" \
     -e 's|^feedback_timeout_s = .*|feedback_timeout_s = 0.5|' \
     -e 's|^state_timeout_s = .*|state_timeout_s = 0.5|' \
+    -e 's|^realtime_priority = .*|realtime_priority = 20|' \
     "$src/config/bench.toml" > "$work/vcan.toml"
 
 # Whatever happens, leave no truck, daemon or candump behind (a second run may follow).
@@ -27,12 +28,23 @@ trap 'kill -9 $(jobs -p) 2>/dev/null || true' EXIT
 fail() { echo "daemon_on_vcan: FAIL: $*"; echo "--- truck"; cat "$work/truck.out" || true;
          echo "--- daemon"; tail -20 "$work/daemon.log" || true; exit 1; }
 
-candump -L vcan0 > "$work/candump.log" &
+# The guest has one CPU, shared by the truck, the daemon, candump and this script's forkliftctl
+# calls (each a fork and exec, slow under UML). The two halves of the control loop run
+# SCHED_FIFO in the guest, as they would on the vehicle, so the polling cannot starve them;
+# candump keeps a 4 MiB socket buffer, so a late candump loses no frame for `can check`.
+candump -L -r 4194304 vcan0 > "$work/candump.log" &
 candump_pid=$!
-"$ctl" sim truck --can socketcan:vcan0 --seconds 120 > "$work/truck.out" 2>&1 &
+chrt -f 20 "$ctl" sim truck --can socketcan:vcan0 --seconds 120 > "$work/truck.out" 2>&1 &
 truck_pid=$!
 "$forkliftd" --config "$work/vcan.toml" > "$work/daemon.log" 2>&1 &
 daemon_pid=$!
+
+# The wheel speed the truck reports (the "vehicle" object of the status), not the commanded one
+# ("command" has a speed_mps too, and comes first in the sorted JSON).
+truck_speed() {
+  "$ctl" --socket "$sock" status --json |
+    awk '/^  "vehicle": \{/ { v = 1 } v && /"speed_mps":/ { gsub(/[^-0-9.e]/, "", $2); print $2; exit }'
+}
 
 ready=""
 for _ in $(seq 1 200); do
@@ -52,7 +64,7 @@ for attempt in 1 2 3; do
   sleep 0.5
   "$ctl" --socket "$sock" jog --speed 0.5 --steer 0 --for 5 || { echo "attempt $attempt: jog refused"; continue; }
   for _ in $(seq 1 100); do
-    speed=$("$ctl" --socket "$sock" status --json | sed -n 's/.*"speed_mps": \([-0-9.e]*\).*/\1/p' | head -1)
+    speed=$(truck_speed)
     if awk -v v="$speed" 'BEGIN { exit !(v > 0.45) }'; then moving=yes; break; fi
     sleep 0.05
   done
@@ -77,6 +89,9 @@ cat "$work/truck.out"
 grep -q "reason COMMAND_TIMEOUT" "$work/truck.out" || fail "truck did not report COMMAND_TIMEOUT"
 grep -qE "timeouts [1-9][0-9]*;" "$work/truck.out" || fail "truck did not time out"
 grep -q "speed 0.000 m/s" "$work/truck.out" || fail "truck is not standing still"
+# The truck's own odometer, independent of the daemon's status: the jog moved it.
+travelled=$(sed -n 's/.*travelled \([0-9.]*\) m.*/\1/p' "$work/truck.out" | tail -1)
+awk -v d="$travelled" 'BEGIN { exit !(d >= 1.0) }' || fail "the truck travelled ${travelled:-?} m, not >= 1 m"
 "$ctl" can check --log "$work/candump.log" || fail "candump saw bad frames"
 echo "daemon_on_vcan: OK ($(wc -l < "$work/candump.log") frames checked)"
 rm -rf "$work"

@@ -68,6 +68,9 @@ class SocketCanBus final : public CanBus {
 
  private:
   void push_pending(const CanEvent& event);
+  // CLOCK_REALTIME - CLOCK_MONOTONIC for converting a kernel receive stamp taken at
+  // `realtime_stamp_s`, measured again only when needed (see the definition).
+  double clock_offset(double realtime_stamp_s, double mono_now_s);
   void decode_error_frame(std::uint32_t can_id, std::span<const std::uint8_t, 8> data,
                           double stamp_s);
 
@@ -78,6 +81,9 @@ class SocketCanBus final : public CanBus {
   // Events decoded but not yet handed out: one error frame may carry several conditions, and an
   // overflow report comes in the same message as a frame. Fixed size, no allocation.
   std::array<CanEvent, 8> pending_{};
+  double offset_s_ = 0.0;
+  double offset_at_s_ = 0.0;
+  bool offset_measured_ = false;
   std::size_t pending_head_ = 0;
   std::size_t pending_count_ = 0;
 };
