@@ -15,6 +15,7 @@
 
 #include "perception/face_bound.hpp"
 #include "perception/scan_file.hpp"
+#include "perception/target_rule.hpp"
 #include "perception/truck_detector.hpp"
 #include "sim/lidar_model.hpp"
 #include "sim/ray_caster.hpp"
@@ -218,6 +219,7 @@ json evaluate(const sim::Scenario& base, const PerceptionEvalOptions& o,
   std::vector<Band> bands{{1.0, 3.0}, {3.0, 5.0}, {5.0, 8.0}, {8.0, 30.0}, {0.0, 1.0}};
   Band within{1.0, 5.0};  // the target range, as one more summary
   int pallet_trials = 0, tp = 0, fp_scans = 0, scans = 0, other_pallet_scans = 0;
+  int multi_scans = 0, multi_all_found = 0, multi_target_right = 0;
   std::map<std::string, int> misses;
   std::vector<double> elapsed_us;
   std::unique_ptr<std::ofstream> out;
@@ -356,6 +358,34 @@ json evaluate(const sim::Scenario& base, const PerceptionEvalOptions& o,
     }
     fp_scans += false_positive ? 1 : 0;
     other_pallet_scans += other_pallet ? 1 : 0;
+    // Several pallets, no gesture: is every one found, and does the target rule (seed 002,
+    // unloading from the left) take the same pallet from the detections as from the truth?
+    if (!voi && pallet_present && !other_faces.empty()) {
+      ++multi_scans;
+      std::vector<perception::TargetCandidate> truths{{truth, truth_width, 0.0}};
+      for (const Eigen::Vector2d& f : other_faces) {
+        truths.push_back({to_sensor(tine_pose, f.x(), f.y(), support), truth_width, 0.0});
+      }
+      bool every = true;
+      for (const auto& t : truths) {
+        bool seen = false;
+        for (const auto& d : found) {
+          seen = seen || std::hypot(d.x_m - t.position.x(), d.y_m - t.position.y()) < 0.3;
+        }
+        every = every && seen;
+      }
+      multi_all_found += every ? 1 : 0;
+      std::vector<perception::TargetCandidate> seen;
+      for (const auto& d : found) seen.push_back({{d.x_m, d.y_m}, d.width_m, 0.0});
+      const perception::TargetRule rule;
+      const auto want = perception::choose_target(truths, rule);
+      const auto got = perception::choose_target(seen, rule);
+      if (want.index && got.index) {
+        const perception::Vec2 a = truths[*want.index].position;
+        const perception::Vec2 b = seen[*got.index].position;
+        multi_target_right += (a - b).norm() < 0.3 ? 1 : 0;
+      }
+    }
     if (pallet_present) {
       ++pallet_trials;
       const double range = truth.norm();
@@ -448,6 +478,14 @@ json evaluate(const sim::Scenario& base, const PerceptionEvalOptions& o,
   report["false_positive_scans"] = fp_scans;
   report["false_positive_rate"] = scans > 0 ? static_cast<double>(fp_scans) / scans : 0.0;
   if (condition) report["other_pallet_scans"] = other_pallet_scans;
+  if (multi_scans > 0) {
+    report["multi_pallet"] = {
+        {"scans", multi_scans},
+        {"all_found", multi_all_found},
+        {"all_found_rate", static_cast<double>(multi_all_found) / multi_scans},
+        {"target_right", multi_target_right},
+        {"target_right_rate", static_cast<double>(multi_target_right) / multi_scans}};
+  }
   if (pallet_trials > 0) {
     json p;
     p["trials"] = pallet_trials;

@@ -12,6 +12,9 @@ namespace {
 constexpr const char* kFewVoiPoints = "too few points in the volume of interest";
 constexpr const char* kFewFacePoints = "too few points on the face";
 constexpr const char* kEdgeFailed = "no edge found";
+// Two faces of neighbouring pallets may touch; closer than this to overlapping they are taken
+// for one face seen twice.
+constexpr double kOverlapSlack = 0.05;
 constexpr const char* kManySlots =
     "more than two slot-wide gaps along the face line and no three columns make a pallet";
 constexpr const char* kPeriodic =
@@ -553,7 +556,12 @@ std::span<const PalletDetection> PalletDetector::detect_all_points(const PointSe
         merged = true;
         break;
       }
-      if (std::hypot(other.x_m - det.x_m, other.y_m - det.y_m) < config_.merge_distance_m) {
+      // Two faces in one plane that overlap along it cannot both be pallets (a face merged
+      // from one pallet's column and its neighbour's overlaps both): the more typical stays.
+      const bool overlapping = std::abs(depth) <= 0.5 * config_.box_depth_m &&
+                               lateral < 0.5 * (front.width_m + back.width_m) - kOverlapSlack;
+      if (overlapping ||
+          std::hypot(other.x_m - det.x_m, other.y_m - det.y_m) < config_.merge_distance_m) {
         if (det.classification.score < other.classification.score) other = det;
         merged = true;
         break;

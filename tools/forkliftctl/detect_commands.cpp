@@ -10,10 +10,12 @@
 #include <optional>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include "forkliftctl/commands.hpp"
 #include "perception/pallet_detector.hpp"
 #include "perception/scan_file.hpp"
+#include "perception/target_rule.hpp"
 #include "perception/truck_detector.hpp"
 
 namespace forkliftctl {
@@ -159,6 +161,80 @@ int detect_pallet(const std::string& path, const std::string& voi_text, bool as_
   return 0;
 }
 
+// LO,HI with finite LO <= HI.
+std::optional<fp::TargetWindow> parse_window(const std::string& text) {
+  fp::TargetWindow w;
+  char comma = 0;
+  std::istringstream in(text);
+  if (!(in >> w.lo >> comma >> w.hi) || comma != ',' || !std::isfinite(w.lo) ||
+      !std::isfinite(w.hi) || w.lo > w.hi || !(in >> std::ws).eof()) {
+    return std::nullopt;
+  }
+  return w;
+}
+
+struct AllOptions {
+  std::string depth, lateral, width, side = "left";
+};
+
+// --all: every face of every scan, and the one the target rule (seed 002) takes.
+int detect_all_pallets(const std::string& path, const AllOptions& o, bool as_json,
+                       const std::string& estimator) {
+  fp::TargetRule rule;
+  rule.side = o.side == "right" ? fp::UnloadSide::kRight : fp::UnloadSide::kLeft;
+  const std::pair<const std::string*, std::optional<fp::TargetWindow>*> windows[] = {
+      {&o.depth, &rule.depth_m}, {&o.lateral, &rule.lateral_m}, {&o.width, &rule.width_m}};
+  for (const auto& [text, window] : windows) {
+    if (text->empty()) continue;
+    *window = parse_window(*text);
+    if (!*window) {
+      std::cerr << "forkliftctl: error: a window must be LO,HI (finite, LO <= HI), got '" << *text
+                << "'\n";
+      return 2;
+    }
+  }
+  fp::PalletDetectorConfig config;
+  if (estimator == "hough") config.estimator = fp::FaceEstimator::kHough;
+  fp::PalletDetector detector(config);
+  const fp::ScanFile file = fp::read_scan_file(path);
+  std::vector<fp::TargetCandidate> candidates;
+  for (std::size_t i = 0; i < file.scans.size(); ++i) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const auto all = detector.detect_all(*file.scans[i].scan);
+    candidates.clear();
+    for (const auto& d : all) candidates.push_back({fp::Vec2{d.x_m, d.y_m}, d.width_m, 0.0});
+    const fp::TargetChoice choice = fp::choose_target(candidates, rule);
+    const double us =
+        std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
+    if (as_json) {
+      json j = {{"index", i}, {"detections", json::array()}};
+      for (const auto& d : all) j["detections"].push_back(pose_json(d));
+      j["target"] = choice.index ? json(*choice.index) : json(nullptr);
+      j["target_reason"] = choice.reason;
+      j["elapsed_us"] = us;
+      std::cout << j.dump() << '\n';
+      continue;
+    }
+    std::printf("scan %zu: %zu pallet face%s (%.0f us)\n", i, all.size(),
+                all.size() == 1 ? "" : "s", us);
+    for (std::size_t k = 0; k < all.size(); ++k) {
+      const auto& d = all[k];
+      std::printf("  #%zu %s at x=%.3f y=%.3f yaw=%.2f deg, width %.3f m\n", k,
+                  d.classification.type, d.x_m, d.y_m, rad_to_deg(d.yaw_rad), d.width_m);
+    }
+    if (choice.index) {
+      std::printf("  target #%zu: %s\n", *choice.index, choice.reason.c_str());
+    } else {
+      std::printf("  no target: %s\n", choice.reason.c_str());
+    }
+  }
+  if (!file.ok()) {
+    std::cerr << "forkliftctl: error: " << file.error << '\n';
+    return 2;
+  }
+  return 0;
+}
+
 json side_json(const fp::TruckSide& s) {
   json j = {{"ok", s.ok}, {"points_above_ground", s.above_ground}, {"band_points", s.band_points}};
   if (s.ok) {
@@ -234,7 +310,8 @@ void add_detect_commands(CLI::App& app, CommandRegistry& registry) {
 
   struct Pallet {
     std::string scan, voi, estimator = "edgefind";
-    bool json = false;
+    bool json = false, all = false;
+    AllOptions target;
   };
   auto p = std::make_shared<Pallet>();
   auto* pallet = detect->add_subcommand(
@@ -247,7 +324,26 @@ void add_detect_commands(CLI::App& app, CommandRegistry& registry) {
       ->add_option("--estimator", p->estimator, "edgefind (seed 000, default) or hough (seed 001)")
       ->check(CLI::IsMember({"edgefind", "hough"}));
   pallet->add_flag("--json", p->json, "one JSON object per scan");
-  registry.on(pallet, [p] { return detect_pallet(p->scan, p->voi, p->json, p->estimator); });
+  auto* all = pallet->add_flag(
+      "--all", p->all,
+      "every pallet face of each scan (no volume of interest; a line's own is ignored) and the "
+      "one the target rule takes (seed 002)");
+  all->excludes(pallet->get_option("--voi"));
+  pallet
+      ->add_option("--unload-side", p->target.side,
+                   "with --all: the side unloaded first (left: from a flatbed's rear)")
+      ->check(CLI::IsMember({"left", "right"}))
+      ->needs(all);
+  pallet->add_option("--depth", p->target.depth, "with --all: window on the face's x, LO,HI m")
+      ->needs(all);
+  pallet->add_option("--lateral", p->target.lateral, "with --all: window on the face's y, LO,HI m")
+      ->needs(all);
+  pallet->add_option("--width", p->target.width, "with --all: window on the face width, LO,HI m")
+      ->needs(all);
+  registry.on(pallet, [p] {
+    return p->all ? detect_all_pallets(p->scan, p->target, p->json, p->estimator)
+                  : detect_pallet(p->scan, p->voi, p->json, p->estimator);
+  });
 
   auto t = std::make_shared<TruckOptions>();
   auto* truck = detect->add_subcommand(

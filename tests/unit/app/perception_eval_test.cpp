@@ -59,6 +59,12 @@ TEST(PerceptionEvalConditions, ANeighbourFoundWithoutAVoiIsNotAFalsePositive) {
   EXPECT_FALSE(c["negative"].get<bool>());
   EXPECT_GT(c["other_pallet_scans"].get<int>(), 0);
   EXPECT_EQ(c["pallet"]["trials"], 40);
+  // Every scan has two or three pallets: each is counted in the multi-pallet figures.
+  const auto& m = c["multi_pallet"];
+  EXPECT_EQ(m["scans"], 40);
+  EXPECT_LE(m["all_found"].get<int>(), c["other_pallet_scans"].get<int>());
+  EXPECT_GT(m["target_right"].get<int>(), 20);
+  EXPECT_LE(m["target_right"].get<int>(), 40);
 }
 
 TEST(PerceptionEvalConditions, TheTableHasOneLinePerCondition) {

@@ -324,6 +324,39 @@ TEST(PalletDetector, AFenceIsNotAPallet) {
   }
 }
 
+// Two EPALs side by side, 0.1-0.3 m apart, no volume of interest: two faces, each in its place,
+// and no third one made of a column of each.
+TEST(PalletDetector, WithoutAVolumeOfInterestNeighboursAreTwoFacesNotThree) {
+  PalletDetector detector;
+  std::mt19937_64 rng(8);
+  int both = 0;
+  for (int k = 0; k < 20; ++k) {
+    testing::Scene scene;
+    const double gap = 0.1 + 0.01 * k;
+    const Vec2 a{3.0 + 0.05 * k, -0.2}, b{a.x() + 0.03, a.y() + 1.2 + gap};
+    scene.add_pallet(testing::epal_long(), a, 0.0);
+    scene.add_pallet(testing::epal_long(), b, 1.5 * kDeg);
+    const auto scan = testing::render(scene, {}, rng);
+    const auto all = detector.detect_all(*scan);
+    int at_a = 0, at_b = 0, elsewhere = 0;
+    for (const auto& d : all) {
+      const Vec2 p{d.x_m, d.y_m};
+      if ((p - a).norm() < 0.05) {
+        ++at_a;
+      } else if ((p - b).norm() < 0.05) {
+        ++at_b;
+      } else {
+        ++elsewhere;
+      }
+    }
+    EXPECT_EQ(elsewhere, 0) << k;
+    EXPECT_LE(at_a, 1);
+    EXPECT_LE(at_b, 1);
+    both += at_a == 1 && at_b == 1 ? 1 : 0;
+  }
+  EXPECT_GE(both, 18);
+}
+
 TEST(PalletDetector, DoesNotAllocatePerScan) {
   PalletDetector edge;
   PalletDetectorConfig hc;
