@@ -53,6 +53,9 @@ struct Band {
   int unbounded = 0;          // trials with fewer than two distinct face points
   int all_columns_hit = 0;    // trials in which each of the three face columns has a ray
   int all_columns_clean = 0;  // trials in which each of the three face columns has a clean ray
+  // Detections whose error lies within 1.96 of their own sigma (95 % if the sigmas are honest).
+  int lateral_within = 0, depth_within = 0, yaw_within = 0;
+  std::vector<double> quality;
 };
 
 // The p95 of |e| when each trial's error is N(0, sigma_k^2): solves mean_k erf(x / (sigma_k
@@ -172,25 +175,33 @@ void set_pallet_type(sim::PalletSpec& p, const std::string& type) {
 }
 
 json band_json(const Band& b) {
-  return {{"range_m", {b.lo, b.hi}},
-          {"trials", b.trials},
-          {"detected", b.detected},
-          {"detection_rate", static_cast<double>(b.detected) / b.trials},
-          {"lateral_error_m", percentiles(b.lateral)},
-          {"depth_error_m", percentiles(b.depth)},
-          {"yaw_error_deg", percentiles(b.yaw, 1.0 / kDeg)},
-          {"width_error_m", percentiles(b.width)},
-          {"bound",
-           {{"face_points", percentiles(b.face_points)},
-            {"clean_face_points", percentiles(b.clean_points)},
-            {"unbounded_trials", b.unbounded},
-            {"all_columns_hit_rate", static_cast<double>(b.all_columns_hit) / b.trials},
-            {"all_columns_clean_rate", static_cast<double>(b.all_columns_clean) / b.trials},
-            {"yaw_1_96_sigma_deg", percentiles(b.yaw_sigma, 1.96 / kDeg)},
-            {"yaw_p95_deg", mixture_p95(b.yaw_sigma) / kDeg},
-            {"yaw_clean_1_96_sigma_deg", percentiles(b.yaw_sigma_clean, 1.96 / kDeg)},
-            {"yaw_clean_p95_deg", mixture_p95(b.yaw_sigma_clean) / kDeg},
-            {"depth_1_96_sigma_m", percentiles(b.depth_sigma, 1.96)}}}};
+  return {
+      {"range_m", {b.lo, b.hi}},
+      {"trials", b.trials},
+      {"detected", b.detected},
+      {"detection_rate", static_cast<double>(b.detected) / b.trials},
+      {"lateral_error_m", percentiles(b.lateral)},
+      {"depth_error_m", percentiles(b.depth)},
+      {"yaw_error_deg", percentiles(b.yaw, 1.0 / kDeg)},
+      {"width_error_m", percentiles(b.width)},
+      {"own_sigma",
+       {{"lateral_within_1_96",
+         b.detected > 0 ? static_cast<double>(b.lateral_within) / b.detected : 0.0},
+        {"depth_within_1_96",
+         b.detected > 0 ? static_cast<double>(b.depth_within) / b.detected : 0.0},
+        {"yaw_within_1_96", b.detected > 0 ? static_cast<double>(b.yaw_within) / b.detected : 0.0},
+        {"quality", percentiles(b.quality)}}},
+      {"bound",
+       {{"face_points", percentiles(b.face_points)},
+        {"clean_face_points", percentiles(b.clean_points)},
+        {"unbounded_trials", b.unbounded},
+        {"all_columns_hit_rate", static_cast<double>(b.all_columns_hit) / b.trials},
+        {"all_columns_clean_rate", static_cast<double>(b.all_columns_clean) / b.trials},
+        {"yaw_1_96_sigma_deg", percentiles(b.yaw_sigma, 1.96 / kDeg)},
+        {"yaw_p95_deg", mixture_p95(b.yaw_sigma) / kDeg},
+        {"yaw_clean_1_96_sigma_deg", percentiles(b.yaw_sigma_clean, 1.96 / kDeg)},
+        {"yaw_clean_p95_deg", mixture_p95(b.yaw_sigma_clean) / kDeg},
+        {"depth_1_96_sigma_m", percentiles(b.depth_sigma, 1.96)}}}};
 }
 
 // Site-frame point -> sensor frame (x, y).
@@ -323,7 +334,23 @@ json evaluate(const sim::Scenario& base, const PerceptionEvalOptions& o,
         voi = perception::Voi{c.x(), c.y(), s.mission.voi[2]};
       }
     }
-    if (out) *out << perception::scan_to_json_line(*scan, "tine", voi) << '\n';
+    if (out) {
+      // The scan with what was really there (sensor frame), so a file of these scans can be
+      // replayed as a regression test with its expected outcome.
+      json line = json::parse(perception::scan_to_json_line(*scan, "tine", voi));
+      if (condition) line["condition"] = sim::info(*condition).name;
+      line["truth"] =
+          pallet_present
+              ? json{{"x", truth.x()}, {"y", truth.y()}, {"yaw", truth_yaw}, {"width", truth_width}}
+              : json(nullptr);
+      json others = json::array();
+      for (const Eigen::Vector2d& f : other_faces) {
+        const perception::Vec2 p = to_sensor(tine_pose, f.x(), f.y(), support);
+        others.push_back({p.x(), p.y()});
+      }
+      line["other_pallets"] = std::move(others);
+      *out << line.dump() << '\n';
+    }
 
     // Run the detector; a detection within 0.3 m of the true face centre is the pallet.
     const auto t0 = std::chrono::steady_clock::now();
@@ -426,6 +453,10 @@ json evaluate(const sim::Scenario& base, const PerceptionEvalOptions& o,
         band->depth.push_back(std::abs(n.dot(e)));
         band->yaw.push_back(std::abs(wrap(hit->yaw_rad - truth_yaw)));
         band->width.push_back(std::abs(hit->width_m - truth_width));
+        band->lateral_within += band->lateral.back() <= 1.96 * hit->sigma_lateral_m ? 1 : 0;
+        band->depth_within += band->depth.back() <= 1.96 * hit->sigma_depth_m ? 1 : 0;
+        band->yaw_within += band->yaw.back() <= 1.96 * hit->sigma_yaw_rad ? 1 : 0;
+        band->quality.push_back(hit->quality);
       }
       if (!hit) {
         ++misses[voi && !single.detected ? std::string(single.reason)

@@ -40,7 +40,8 @@ PalletDetector::PalletDetector(PalletDetectorConfig config)
       set_pts_(hokuyo::kMaxSteps),
       voi_steps_(hokuyo::kMaxSteps),
       residual_(hokuyo::kMaxSteps),
-      col_pts_(hokuyo::kMaxSteps) {}
+      col_pts_(hokuyo::kMaxSteps),
+      rays_(hokuyo::kMaxSteps) {}
 
 PalletDetection PalletDetector::detect(const hokuyo::Scan& scan, const Voi& voi) {
   const PointSet pts = converter_.convert(scan);
@@ -457,6 +458,40 @@ void PalletDetector::finish(Vec2 centre, Vec2 n, double width, double spacing, P
   d.width_m = width;
   d.left = {d.features.slot_center_left - shift, d.features.slot_width_left};
   d.right = {d.features.slot_center_right - shift, d.features.slot_width_right};
+  assess(d, centre, n, spacing);
+}
+
+void PalletDetector::assess(PalletDetection& d, const Vec2& centre, const Vec2& n, double spacing) {
+  const double sigma = config_.range_sigma_m;
+  const Vec2 u{-n.y(), n.x()};
+  const double tol = std::max(2.5 * sigma, 0.005);
+  std::size_t k = 0;
+  std::array<std::size_t, 3> per_column{};
+  double sin_sum = 0.0;
+  for (std::size_t i = 0; i < box_count_; ++i) {
+    const Vec2 q = box_pts_[i] - centre;
+    if (std::abs(n.dot(q)) > tol) continue;
+    const double r = box_pts_[i].norm();
+    const double cos_incidence = r > 0.0 ? std::abs(n.dot(box_pts_[i])) / r : 1.0;
+    const double s = u.dot(q);
+    rays_[k++] = FaceRay{s, cos_incidence};
+    sin_sum += std::sqrt(std::max(0.0, 1.0 - cos_incidence * cos_incidence));
+    // Columns split at the slot centres, as in the column refit.
+    const std::size_t col = s >= d.left.center_m ? 0 : s > d.right.center_m ? 1 : 2;
+    ++per_column[col];
+  }
+  const LineBound b = line_fit_bound(std::span<const FaceRay>(rays_.data(), k), sigma);
+  d.sigma_yaw_rad = b.sigma_yaw_rad;
+  d.sigma_depth_m = b.sigma_offset_m;
+  // Each edge: uniform within one spacing (sigma spacing / sqrt 12) and the range noise moved
+  // along the face by the incidence (sigma sin a). The centre is half the extent's midpoint
+  // (two edges) and half the slots' symmetry centre (four edges, an eighth each):
+  // var = var_edge (1/8 + 1/16).
+  const double mean_sin = k > 0 ? sin_sum / static_cast<double>(k) : 0.0;
+  const double var_edge = spacing * spacing / 12.0 + sigma * sigma * mean_sin * mean_sin;
+  d.sigma_lateral_m = std::sqrt(var_edge * (1.0 / 8.0 + 1.0 / 16.0));
+  d.min_column_returns = std::min({per_column[0], per_column[1], per_column[2]});
+  d.quality = std::min(1.0, static_cast<double>(d.min_column_returns) / 3.0);
 }
 
 PalletDetection PalletDetector::detect_hough(const PointSet& voi_points, const Voi& voi,

@@ -11,6 +11,7 @@
 #include "hokuyo/scan.hpp"
 #include "perception/classifier.hpp"
 #include "perception/closest_edge.hpp"
+#include "perception/face_bound.hpp"
 #include "perception/face_runs.hpp"
 #include "perception/hough_estimator.hpp"
 #include "perception/scan_points.hpp"
@@ -85,6 +86,17 @@ struct PalletDetection {
   // Runs of returns along the refined face line (face_runs.hpp): 3 for a clean face; more when
   // something stands beside it in its plane (then the best three consecutive ones were taken).
   std::size_t face_runs = 0;
+  // How far to trust this one scan (1 sigma, from the returns used): yaw and depth of the face
+  // line by the Cramér-Rao bound of its returns (face_bound.hpp); the lateral position from the
+  // six edges it is made of, each known to within one point spacing and the range noise's
+  // share along the face.
+  double sigma_yaw_rad = 0.0;
+  double sigma_depth_m = 0.0;
+  double sigma_lateral_m = 0.0;
+  // Weak evidence: returns on the sparsest of the three columns, and quality = that / 3 (at
+  // most 1). A stringer at 6 m with one return gives 0.33: a detection to weigh, not to drop.
+  std::size_t min_column_returns = 0;
+  double quality = 0.0;
 };
 
 class PalletDetector {
@@ -133,6 +145,9 @@ class PalletDetector {
   std::vector<std::uint16_t> voi_steps_;
   std::vector<double> residual_;
   std::vector<Vec2> col_pts_;
+  std::vector<FaceRay> rays_;
+  // The sigmas and quality of a detection from its final face (box_pts_ filled).
+  void assess(PalletDetection& d, const Vec2& centre, const Vec2& n, double spacing);
   std::array<FaceRun, 24> runs_{};
   PointSet all_points_;  // the whole scan of the current detect_points() call
   std::size_t box_count_ = 0;

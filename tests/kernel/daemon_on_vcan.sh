@@ -39,11 +39,14 @@ truck_pid=$!
 "$forkliftd" --config "$work/vcan.toml" > "$work/daemon.log" 2>&1 &
 daemon_pid=$!
 
-# The wheel speed the truck reports (the "vehicle" object of the status), not the commanded one
-# ("command" has a speed_mps too, and comes first in the sorted JSON).
-truck_speed() {
+# "SPEED DISTANCE": the wheel speed the truck reports and the distance the daemon's odometry has
+# counted, both from the "vehicle" object of the status ("command" has a speed_mps too, the
+# commanded one, and comes first in the sorted JSON).
+truck_motion() {
   "$ctl" --socket "$sock" status --json |
-    awk '/^  "vehicle": \{/ { v = 1 } v && /"speed_mps":/ { gsub(/[^-0-9.e]/, "", $2); print $2; exit }'
+    awk '/^  "vehicle": \{/ { v = 1 }
+         v && /"distance_m":/ { d = $2; gsub(/[^-0-9.e]/, "", d) }
+         v && /"speed_mps":/ { s = $2; gsub(/[^-0-9.e]/, "", s); print s, d; exit }'
 }
 
 ready=""
@@ -57,21 +60,29 @@ done
 # If a scheduling gap under UML latched the supervisor (a late feedback report, or the truck's own
 # 100 ms timeout), the operator's reset clears it (a no-op otherwise); then the jog. Three tries:
 # UML beside other work can stall the guest for longer than any of those timeouts.
+# Moving: the truck reported 0.45 m/s, or the odometry counted 1 m since the jog began (a poll
+# in a starved guest can miss the seconds at speed, not the distance).
 moving=""
 speed=""
+distance=""
 for attempt in 1 2 3; do
   "$ctl" --socket "$sock" reset || fail "reset refused"
   sleep 0.5
+  read -r _ start < <(truck_motion)
   "$ctl" --socket "$sock" jog --speed 0.5 --steer 0 --for 5 || { echo "attempt $attempt: jog refused"; continue; }
-  for _ in $(seq 1 100); do
-    speed=$(truck_speed)
-    if awk -v v="$speed" 'BEGIN { exit !(v > 0.45) }'; then moving=yes; break; fi
+  for _ in $(seq 1 200); do
+    read -r speed distance < <(truck_motion)
+    if awk -v v="$speed" -v d="$distance" -v s="$start" 'BEGIN { exit !(v > 0.45 || d - s >= 1.0) }'; then
+      moving=yes
+      break
+    fi
     sleep 0.05
   done
   [[ -n $moving ]] && break
-  echo "attempt $attempt: the truck did not reach 0.45 m/s (last $speed)"
+  echo "attempt $attempt: the truck neither reached 0.45 m/s nor went 1 m (last $speed m/s, $distance m from $start m)"
 done
-[[ -n $moving ]] || fail "the truck did not reach 0.45 m/s (last $speed)"
+[[ -n $moving ]] || fail "the truck did not move under the jog (last $speed m/s, $distance m)"
+echo "moving: $speed m/s, odometry $distance m (from $start m)"
 "$ctl" --socket "$sock" status
 "$ctl" can monitor --iface vcan0 --count 200 --seconds 5 > "$work/monitor.out" || fail "can monitor failed"
 grep -q "SteeringCmd" "$work/monitor.out" && grep -q "WheelReport" "$work/monitor.out" \

@@ -84,6 +84,12 @@ json detection_json(std::size_t index, const fp::PalletDetection& d, double elap
   j["voi_points"] = d.voi_points;
   j["face_points"] = d.face_points;
   j["face_runs"] = d.face_runs;
+  if (d.detected) {
+    j["sigma"] = {
+        {"yaw", d.sigma_yaw_rad}, {"depth", d.sigma_depth_m}, {"lateral", d.sigma_lateral_m}};
+    j["quality"] = d.quality;
+    j["min_column_returns"] = d.min_column_returns;
+  }
   j["elapsed_us"] = elapsed_us;
   return j;
 }
