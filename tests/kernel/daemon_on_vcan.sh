@@ -68,10 +68,14 @@ distance=""
 for attempt in 1 2 3; do
   "$ctl" --socket "$sock" reset || fail "reset refused"
   sleep 0.5
-  read -r _ start < <(truck_motion)
+  # (No process substitution: the guest has no /dev/fd.)
+  motion=$(truck_motion)
+  start=${motion#* }
   "$ctl" --socket "$sock" jog --speed 0.5 --steer 0 --for 5 || { echo "attempt $attempt: jog refused"; continue; }
   for _ in $(seq 1 200); do
-    read -r speed distance < <(truck_motion)
+    motion=$(truck_motion)
+    speed=${motion% *}
+    distance=${motion#* }
     if awk -v v="$speed" -v d="$distance" -v s="$start" 'BEGIN { exit !(v > 0.45 || d - s >= 1.0) }'; then
       moving=yes
       break
