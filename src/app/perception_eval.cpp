@@ -403,6 +403,7 @@ json evaluate(const sim::Scenario& base, const PerceptionEvalOptions& o,
       }
       multi_all_found += every ? 1 : 0;
       std::vector<perception::TargetCandidate> seen;
+      seen.reserve(found.size());
       for (const auto& d : found) seen.push_back({{d.x_m, d.y_m}, d.width_m, 0.0});
       const perception::TargetRule rule;
       const auto want = perception::choose_target(truths, rule);

@@ -416,6 +416,89 @@ bool PalletDetector::periodic_beyond(std::size_t first, std::size_t runs, double
   return right && left;
 }
 
+bool PalletDetector::drop_recessed_column(const PalletFeatures& f, Vec2& centre, Vec2& n,
+                                          double& yaw_ambiguity) {
+  // A pallet's face is its front-most plane: a broken column lies behind it, never in front.
+  // With three column fronts (mean depth of each column's returns near the line), the face is
+  // the line through two of them with the third behind or on it. When the three are not on one
+  // line within their noise, and exactly one pair leaves the third behind, the line is refitted
+  // on that pair's returns (a line through both outer columns, one of them broken 2-6 cm back,
+  // is off by degrees and leaves the sound middle column in front of it).
+  const double sigma = config_.range_sigma_m;
+  const Vec2 u{-n.y(), n.x()};
+  const auto column_of = [&f](double s) {
+    return s >= f.slot_center_left ? 0 : s > f.slot_center_right ? 1 : 2;
+  };
+  std::array<double, 3> sum_s{}, sum_d{};
+  std::array<std::size_t, 3> count{};
+  // Near the line only: a stringer's long side seen at an angle lies farther behind its front.
+  const double band = std::max(4.0 * sigma, 0.03);
+  for (std::size_t i = 0; i < box_count_; ++i) {
+    const Vec2 q = box_pts_[i] - centre;
+    const double depth = n.dot(q);
+    if (std::abs(depth) > band) continue;
+    const int c = column_of(u.dot(q));
+    sum_s[c] += u.dot(q);
+    sum_d[c] += depth;
+    ++count[c];
+  }
+  std::array<double, 3> s{}, dep{};
+  for (int c = 0; c < 3; ++c) {
+    if (count[c] == 0) return false;
+    s[c] = sum_s[c] / static_cast<double>(count[c]);
+    dep[c] = sum_d[c] / static_cast<double>(count[c]);
+  }
+  // The residual of column k from the line through i and j, and its tolerance (three sigmas of
+  // the three column means).
+  const auto residual = [&](int i, int j, int k) {
+    const double t = (s[k] - s[i]) / (s[j] - s[i]);
+    return dep[k] - (dep[i] + t * (dep[j] - dep[i]));
+  };
+  const auto tolerance = [&](int k) {
+    double v = 0.0;
+    for (int c = 0; c < 3; ++c) v += 1.0 / static_cast<double>(count[c]);
+    (void)k;
+    return 3.0 * sigma * std::sqrt(v);
+  };
+  constexpr std::array<std::array<int, 3>, 3> kPairs{{{0, 1, 2}, {1, 2, 0}, {0, 2, 1}}};
+  int accepted = -1, behind = 0;
+  for (int p = 0; p < 3; ++p) {
+    const auto [i, j, k] = kPairs[p];
+    if (std::abs(s[j] - s[i]) < 1e-6) return false;
+    const double r = residual(i, j, k);
+    if (r < -tolerance(k)) continue;  // the third column in front: not the face
+    if (r > tolerance(k)) {
+      ++behind;
+      accepted = p;
+    }
+  }
+  if (behind == 2) {
+    // A V: the middle column in front of the outer ones. Either outer column may be the broken
+    // one, and the two readings differ in yaw: one scan cannot tell, so the line stays and the
+    // yaw is reported as uncertain by half the difference.
+    const double a = std::atan((dep[1] - dep[0]) / (s[1] - s[0]));
+    const double b = std::atan((dep[2] - dep[1]) / (s[2] - s[1]));
+    yaw_ambiguity = 0.5 * std::abs(a - b);
+    return false;
+  }
+  if (behind != 1) return false;  // collinear (nothing to do) or no single broken column
+  const auto [i, j, k] = kPairs[accepted];
+  (void)k;
+  std::size_t kept = 0;
+  for (std::size_t m = 0; m < box_count_; ++m) {
+    const Vec2 q = box_pts_[m] - centre;
+    if (std::abs(n.dot(q)) > band) continue;
+    const int c = column_of(u.dot(q));
+    if (c == i || c == j) col_pts_[kept++] = box_pts_[m];
+  }
+  const auto fit = line_fit(std::span<const Vec2>(col_pts_.data(), kept));
+  if (kept < 3 || !fit) return false;
+  const Vec2 fn = fit->normal.dot(n) < 0.0 ? Vec2(-fit->normal) : fit->normal;
+  centre = centre + fn * fn.dot(fit->midpoint - centre);
+  n = fn;
+  return true;
+}
+
 void PalletDetector::fill_box(const PointSet& voi_points, const Vec2& origin, const Vec2& n,
                               const Vec2& u, double lo, double hi, double half_depth) {
   box_count_ = 0;
@@ -445,6 +528,11 @@ void PalletDetector::finish(Vec2 centre, Vec2 n, double width, double spacing, P
       refit_by_columns(d.features, centre, n)) {
     u = Vec2{-n.y(), n.x()};
   }
+  double yaw_ambiguity = 0.0;
+  if (config_.refine_face && drop_recessed_column(d.features, centre, n, yaw_ambiguity)) {
+    u = Vec2{-n.y(), n.x()};
+    d.recessed_column = true;
+  }
   // Symmetric slots locate the centre independently of the face ends; average both estimates.
   const double shift = config_.refine_face
                            ? 0.25 * (d.features.slot_center_left + d.features.slot_center_right)
@@ -459,6 +547,8 @@ void PalletDetector::finish(Vec2 centre, Vec2 n, double width, double spacing, P
   d.left = {d.features.slot_center_left - shift, d.features.slot_width_left};
   d.right = {d.features.slot_center_right - shift, d.features.slot_width_right};
   assess(d, centre, n, spacing);
+  d.sigma_yaw_rad = std::hypot(d.sigma_yaw_rad, yaw_ambiguity);
+  d.yaw_ambiguous = yaw_ambiguity > 0.0;
 }
 
 void PalletDetector::assess(PalletDetection& d, const Vec2& centre, const Vec2& n, double spacing) {

@@ -97,6 +97,12 @@ struct PalletDetection {
   // most 1). A stringer at 6 m with one return gives 0.33: a detection to weigh, not to drop.
   std::size_t min_column_returns = 0;
   double quality = 0.0;
+  // One column lay behind the face by more than its noise (broken back): the face line is the
+  // other two columns'.
+  bool recessed_column = false;
+  // The middle column stood in front of both outer ones: one of them is broken back, one scan
+  // cannot tell which, and sigma_yaw_rad includes half the yaw difference of the two readings.
+  bool yaw_ambiguous = false;
 };
 
 class PalletDetector {
@@ -134,6 +140,11 @@ class PalletDetector {
   // From a face (centre, normal, width) with box_pts_ filled: slots, classification, the column
   // refit and the output fields of `d`.
   void finish(Vec2 centre, Vec2 n, double width, double spacing, PalletDetection& d);
+  // A face whose one column is broken back: the line through the other two (see the
+  // definition); false (and centre, n unchanged) when the columns are on one line.
+  // When the middle column stands in front of both outer ones (either may be broken),
+  // yaw_ambiguity receives half the yaw difference of the two readings.
+  bool drop_recessed_column(const PalletFeatures& f, Vec2& centre, Vec2& n, double& yaw_ambiguity);
   // The column refit (refit_columns); false (and n, c unchanged) when a column has no front.
   bool refit_by_columns(const PalletFeatures& f, Vec2& centre, Vec2& n);
 

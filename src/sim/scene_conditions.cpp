@@ -418,12 +418,12 @@ std::vector<Eigen::Vector2d> complete_scene(SceneCondition condition, std::mt199
     case SceneCondition::kTwoCrates:
     case SceneCondition::kFence:
     case SceneCondition::kStackEdgeOn: {
-      const SceneObject at = pallet;  // the look-alike stands where the pallet was
+      // The look-alike stands where the pallet was (`pallet` is a copy: the erase leaves it).
       scene.objects.erase(scene.objects.begin() + (found - scene.objects.data()));
-      if (condition == SceneCondition::kCrateWithFeet) crate_with_feet(rng, at, scene);
-      if (condition == SceneCondition::kTwoCrates) two_crates(rng, at, scene);
-      if (condition == SceneCondition::kFence) fence(rng, at, scene);
-      if (condition == SceneCondition::kStackEdgeOn) stack_edge_on(rng, at, scene);
+      if (condition == SceneCondition::kCrateWithFeet) crate_with_feet(rng, pallet, scene);
+      if (condition == SceneCondition::kTwoCrates) two_crates(rng, pallet, scene);
+      if (condition == SceneCondition::kFence) fence(rng, pallet, scene);
+      if (condition == SceneCondition::kStackEdgeOn) stack_edge_on(rng, pallet, scene);
       break;
     }
     default:

@@ -72,11 +72,11 @@ struct ConditionContext {
 void apply_to_scenario(SceneCondition condition, std::mt19937_64& rng, Scenario& scenario);
 
 // The part drawn on the built scene: objects around the pallet (or, for a negative, instead of
-// it). `look_alike_at` is the pallet's spec before it was removed. Returns the site-frame
+// it). `spec` is the pallet's spec (for a negative: where the look-alike goes). Returns the site-frame
 // front-face centres of any other pallets added (a neighbour), which are pallets too, not false
 // positives, for a detector run without a volume of interest.
 std::vector<Eigen::Vector2d> complete_scene(SceneCondition condition, std::mt19937_64& rng,
-                                            const PalletSpec& look_alike_at,
+                                            const PalletSpec& spec,
                                             const ConditionContext& context, Scene& scene);
 
 }  // namespace forklift::sim

@@ -89,6 +89,8 @@ json detection_json(std::size_t index, const fp::PalletDetection& d, double elap
         {"yaw", d.sigma_yaw_rad}, {"depth", d.sigma_depth_m}, {"lateral", d.sigma_lateral_m}};
     j["quality"] = d.quality;
     j["min_column_returns"] = d.min_column_returns;
+    j["recessed_column"] = d.recessed_column;
+    j["yaw_ambiguous"] = d.yaw_ambiguous;
   }
   j["elapsed_us"] = elapsed_us;
   return j;

@@ -357,6 +357,51 @@ TEST(PalletDetector, WithoutAVolumeOfInterestNeighboursAreTwoFacesNotThree) {
   EXPECT_GE(both, 18);
 }
 
+// A broken block: one front column 4 cm behind the face. The middle one broken back leaves the
+// outer two as the face (the yaw holds); an outer one broken back leaves a V that one scan
+// cannot resolve (which outer column is broken?), and the detection says so in its yaw sigma.
+TEST(PalletDetector, ABrokenColumnIsNotTheFace) {
+  PalletDetector detector;
+  std::mt19937_64 rng(9);
+  const auto epal_broken = [](int column) {
+    testing::PalletModel m = testing::epal_long();
+    // The front row's blocks are the first three (t = 0.05): move one back by 4 cm.
+    m.blocks[static_cast<std::size_t>(column)].t += 0.04;
+    return m;
+  };
+  int middle_found = 0, outer_found = 0;
+  for (int k = 0; k < 20; ++k) {
+    const double yaw = (k % 5 - 2) * 3.0 * kDeg;
+    const Vec2 face{2.5 + 0.05 * k, 0.1};
+    {
+      testing::Scene scene;
+      scene.add_pallet(epal_broken(1), face, yaw);
+      const auto d = detector.detect(*testing::render(scene, {}, rng), {face.x(), face.y(), 1.0});
+      if (d.detected) {
+        ++middle_found;
+        EXPECT_TRUE(d.recessed_column) << k;
+        EXPECT_FALSE(d.yaw_ambiguous) << k;
+        EXPECT_NEAR(wrap(d.yaw_rad - yaw), 0.0, 0.6 * kDeg) << k;
+      }
+    }
+    {
+      testing::Scene scene;
+      scene.add_pallet(epal_broken(k % 2 == 0 ? 0 : 2), face, yaw);
+      const auto d = detector.detect(*testing::render(scene, {}, rng), {face.x(), face.y(), 1.0});
+      if (d.detected) {
+        ++outer_found;
+        EXPECT_TRUE(d.yaw_ambiguous) << k;
+        // Either reading is about atan(0.04 / 1.05) = 2.2 deg off the other's: the sigma covers
+        // the true yaw.
+        EXPECT_GT(d.sigma_yaw_rad, 0.8 * kDeg) << k;
+        EXPECT_LT(std::abs(wrap(d.yaw_rad - yaw)), 2.5 * d.sigma_yaw_rad) << k;
+      }
+    }
+  }
+  EXPECT_GE(middle_found, 18);
+  EXPECT_GE(outer_found, 18);
+}
+
 TEST(PalletDetector, DoesNotAllocatePerScan) {
   PalletDetector edge;
   PalletDetectorConfig hc;
