@@ -199,7 +199,7 @@ void SimHokuyo::handle_line(std::string_view line, double now_s) {
     if (booting) return reply(line, "10");
     return handle_measurement(line, cmd, tag, now_s);
   }
-  if (code == "GD" || code == "GS") {
+  if (code == "GD" || code == "GS" || code == "GE") {
     if (booting) return reply(line, "10");
     return handle_single(line, cmd, now_s);
   }
@@ -296,7 +296,7 @@ void SimHokuyo::handle_tm(std::string_view echo, std::string_view cmd, double no
 
 namespace {
 
-// Start, end and cluster of MD/MS/ME/GD/GS: the SCIP status of the first bad one, or "".
+// Start, end and cluster of MD/MS/ME/GD/GS/GE: the SCIP status of the first bad one, or "".
 std::string_view parse_range(std::string_view cmd, const LidarGeometry& g, std::uint32_t& start,
                              std::uint32_t& end, std::uint32_t& cluster) {
   if (!parse_digits(cmd.substr(2, 4), start) || start < g.amin || start > g.amax) return "01";
@@ -352,6 +352,7 @@ void SimHokuyo::handle_single(std::string_view echo, std::string_view cmd, doubl
   Single& s = single_;
   s.pending = true;
   s.chars = cmd[1] == 'S' ? 2 : 3;
+  s.intensity = cmd[1] == 'E';  // GE: range and intensity, as ME is to MD
   s.start = static_cast<std::uint16_t>(start);
   s.end = static_cast<std::uint16_t>(end);
   s.cluster = static_cast<std::uint16_t>(cluster);
@@ -452,8 +453,8 @@ void SimHokuyo::complete_revolution(std::uint64_t k) {
     frame.push_back('\n');
     scip::append_line(frame, "00");
     scip::append_line(frame, stamp);
-    append_scan_data(scan_, false, single_.chars, single_.start, single_.end, single_.cluster,
-                     encoded);
+    append_scan_data(scan_, single_.intensity, single_.chars, single_.start, single_.end,
+                     single_.cluster, encoded);
     scip::append_data_block(frame, encoded);
     frame.push_back('\n');
     single_.pending = false;

@@ -147,6 +147,7 @@ class SimHokuyo {
   // A pending GD/GS: answered with the first revolution that starts after the request.
   struct Single {
     bool pending = false;
+    bool intensity = false;
     int chars = 3;
     std::uint16_t start = 0, end = 0, cluster = 1;
     std::uint64_t revolution = 0;

@@ -257,6 +257,27 @@ TEST(SimHokuyo, GdReturnsTheNextRevolutionWithErrorCodesAndClusters) {
   EXPECT_NE(d.take_output().find("\n001"), std::string::npos);
 }
 
+// GE is GD with intensities (urg_library's single range + intensity scan): the golden ME vector
+// of reference/hokuyo-scip.md (step 540: 1234 mm, intensity 5432) as one single scan.
+TEST(SimHokuyo, GeReturnsOneScanWithIntensities) {
+  SimHokuyo d(params_at(16000000), golden_source, 0.0);
+  EXPECT_EQ(send(d, "GE0540054000\n", 0.0), "GE0540054000\n10Q\n\n");  // laser off
+  (void)send(d, "BM\n", 0.0);
+  EXPECT_EQ(send(d, "GE0540054000\n", 0.001), "");
+  d.step(0.05);
+  std::string stamp;
+  scip::append_encoded(stamp, 16000025, 4);
+  std::string stamp_line;
+  scip::append_line(stamp_line, stamp);
+  EXPECT_EQ(d.take_output(), "GE0540054000\n00P\n" + stamp_line + "0CB1DhB\n\n");
+  // The whole scan: 1081 x 6 characters = 101 lines of 64 and one of 22.
+  (void)send(d, "GE0000108000\n", 0.05);
+  d.step(0.1);
+  const std::string out = d.take_output();
+  EXPECT_EQ(out.size(), 13u + 4 + 6 + 1081 * 6 + 102 * 2 + 1);
+  EXPECT_EQ(d.state(), DeviceState::kIdle);
+}
+
 TEST(SimHokuyo, TimerDriftAndWrap) {
   SimHokuyoParams p;
   p.drift_ppm = 100.0;
