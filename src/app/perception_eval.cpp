@@ -50,6 +50,11 @@ struct Band {
   // Cramér-Rao bounds (sigma) from the true rays on the front face: all of them, and only those
   // away from depth edges (no possible mixed pixel); the face-point counts.
   std::vector<double> yaw_sigma, yaw_sigma_clean, depth_sigma, face_points, clean_points;
+  // The lateral position's bound: six edges (two face ends, four slot edges), each known only to
+  // within one point spacing s (the last return on a block and the first ray past it). For n
+  // samples with uniform errors the best location estimate has variance s^2 / (2 (n+1) (n+2))
+  // (the midrange's), so sigma >= s / sqrt(112): no estimator does better from one scan.
+  std::vector<double> lateral_sigma;
   int unbounded = 0;          // trials with fewer than two distinct face points
   int all_columns_hit = 0;    // trials in which each of the three face columns has a ray
   int all_columns_clean = 0;  // trials in which each of the three face columns has a clean ray
@@ -199,6 +204,8 @@ json band_json(const Band& b) {
         {"all_columns_clean_rate", static_cast<double>(b.all_columns_clean) / b.trials},
         {"yaw_1_96_sigma_deg", percentiles(b.yaw_sigma, 1.96 / kDeg)},
         {"yaw_p95_deg", mixture_p95(b.yaw_sigma) / kDeg},
+        {"lateral_sigma_m", percentiles(b.lateral_sigma)},
+        {"lateral_p95_m", mixture_p95(b.lateral_sigma)},
         {"yaw_clean_1_96_sigma_deg", percentiles(b.yaw_sigma_clean, 1.96 / kDeg)},
         {"yaw_clean_p95_deg", mixture_p95(b.yaw_sigma_clean) / kDeg},
         {"depth_1_96_sigma_m", percentiles(b.depth_sigma, 1.96)}}}};
@@ -432,8 +439,14 @@ json evaluate(const sim::Scenario& base, const PerceptionEvalOptions& o,
       const perception::LineBound lb = perception::line_fit_bound(face_all, sigma);
       const perception::LineBound lc = perception::line_fit_bound(face_clean, sigma);
       if (hit) ++tp;
+      const perception::Vec2 normal{std::cos(truth_yaw), std::sin(truth_yaw)};
+      const double r_face = truth.norm();
+      const double incidence = r_face > 0.0 ? std::abs(normal.dot(truth)) / r_face : 1.0;
+      const double spacing =
+          r_face * (2.0 * std::numbers::pi / tine.geometry().ares) / std::max(0.25, incidence);
       for (Band* band : into) {
         ++band->trials;
+        band->lateral_sigma.push_back(spacing / std::sqrt(112.0));
         band->all_columns_hit += columns >= 3 ? 1 : 0;
         band->all_columns_clean += clean_columns >= 3 ? 1 : 0;
         band->face_points.push_back(static_cast<double>(face_all.size()));
@@ -580,15 +593,16 @@ json run_perception_eval(const sim::Scenario& base, const PerceptionEvalOptions&
 
 std::string conditions_table(const json& report) {
   std::string out =
-      fmt::format("{:<18} {:>6} {:>7} {:>7} {:>7} {:>8} {:>8} {:>8} {:>6} {:>5}  {}\n", "condition",
-                  "scans", "det%", "1-5m%", "5-8m%", "lat95mm", "yaw95deg", "bound95", "fp%",
-                  "other", "most common miss");
+      fmt::format("{:<18} {:>6} {:>7} {:>7} {:>7} {:>8} {:>8} {:>8} {:>8} {:>6} {:>5}  {}\n",
+                  "condition", "scans", "det%", "1-5m%", "5-8m%", "lat95mm", "latB95mm", "yaw95deg",
+                  "bound95", "fp%", "other", "most common miss");
   const auto rate = [](const json& j) {
     return j.is_object() ? fmt::format("{:.1f}", 100.0 * j.value("detection_rate", 0.0))
                          : std::string("-");
   };
   for (const json& c : report.value("conditions", json::array())) {
     std::string all = "-", near = "-", far = "-", lateral = "-", yaw = "-", bound = "-";
+    std::string lateral_bound = "-";
     std::string miss;
     if (c.contains("pallet")) {
       const json& p = c["pallet"];
@@ -604,6 +618,7 @@ std::string conditions_table(const json& report) {
         if (w["yaw_error_deg"].is_object())
           yaw = fmt::format("{:.2f}", w["yaw_error_deg"]["p95"].get<double>());
         bound = fmt::format("{:.2f}", w["bound"]["yaw_p95_deg"].get<double>());
+        lateral_bound = fmt::format("{:.1f}", 1000.0 * w["bound"]["lateral_p95_m"].get<double>());
       }
       int most = 0;
       for (const auto& [reason, count] : p["misses"].items()) {
@@ -613,10 +628,10 @@ std::string conditions_table(const json& report) {
         }
       }
     }
-    out += fmt::format("{:<18} {:>6} {:>7} {:>7} {:>7} {:>8} {:>8} {:>8} {:>6.2f} {:>5}  {}\n",
-                       c.value("condition", ""), c.value("scans", 0), all, near, far, lateral, yaw,
-                       bound, 100.0 * c.value("false_positive_rate", 0.0),
-                       c.value("other_pallet_scans", 0), miss);
+    out += fmt::format(
+        "{:<18} {:>6} {:>7} {:>7} {:>7} {:>8} {:>8} {:>8} {:>8} {:>6.2f} {:>5}  {}\n",
+        c.value("condition", ""), c.value("scans", 0), all, near, far, lateral, lateral_bound, yaw,
+        bound, 100.0 * c.value("false_positive_rate", 0.0), c.value("other_pallet_scans", 0), miss);
   }
   return out;
 }
