@@ -439,11 +439,9 @@ json evaluate(const sim::Scenario& base, const PerceptionEvalOptions& o,
       const perception::LineBound lb = perception::line_fit_bound(face_all, sigma);
       const perception::LineBound lc = perception::line_fit_bound(face_clean, sigma);
       if (hit) ++tp;
-      const perception::Vec2 normal{std::cos(truth_yaw), std::sin(truth_yaw)};
-      const double r_face = truth.norm();
-      const double incidence = r_face > 0.0 ? std::abs(normal.dot(truth)) / r_face : 1.0;
       const double spacing =
-          r_face * (2.0 * std::numbers::pi / tine.geometry().ares) / std::max(0.25, incidence);
+          perception::face_spacing(truth.x(), truth.y(), std::cos(truth_yaw), std::sin(truth_yaw),
+                                   2.0 * std::numbers::pi / tine.geometry().ares);
       for (Band* band : into) {
         ++band->trials;
         band->lateral_sigma.push_back(spacing / std::sqrt(112.0));

@@ -1,5 +1,6 @@
 #include "perception/face_bound.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -36,6 +37,13 @@ LineBound line_fit_bound(std::span<const FaceRay> rays, double sigma_m) {
   // det J = sw * sws2 - sws^2 = sw * spread.
   b.sigma_offset_m = std::sqrt(sws2 / (sw * spread));
   return b;
+}
+
+double face_spacing(double centre_x, double centre_y, double nx, double ny, double increment_rad) {
+  const double r = std::hypot(centre_x, centre_y);
+  if (r <= 0.0) return 0.0;
+  const double incidence = std::abs(nx * centre_x + ny * centre_y) / r;
+  return r * std::abs(increment_rad) / std::max(0.25, incidence);
 }
 
 }  // namespace forklift::perception

@@ -31,4 +31,8 @@ struct LineBound {
 // sigma_m: the range noise (standard deviation along each ray).
 LineBound line_fit_bound(std::span<const FaceRay> rays, double sigma_m);
 
+// Point spacing along a face at `centre` (sensor frame) with unit normal (nx, ny), for beams
+// `increment_rad` apart; the incidence is floored at cos = 0.25 (about 75 deg).
+double face_spacing(double centre_x, double centre_y, double nx, double ny, double increment_rad);
+
 }  // namespace forklift::perception

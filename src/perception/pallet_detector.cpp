@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "perception/face_bound.hpp"
 #include "perception/face_runs.hpp"
 
 namespace forklift::perception {
@@ -20,12 +21,14 @@ constexpr const char* kManySlots =
 constexpr const char* kPeriodic =
     "columns repeat on both sides of every candidate face (a fence or a row of posts)";
 
-// Point spacing along a face at `centre` with unit normal `n`, for beams `increment` apart.
 double face_spacing(const Vec2& centre, const Vec2& n, double increment) {
-  const double r = centre.norm();
-  if (r <= 0.0) return 0.0;
-  const double incidence = std::abs(n.dot(centre)) / r;
-  return r * std::abs(increment) / std::max(0.25, incidence);
+  return perception::face_spacing(centre.x(), centre.y(), n.x(), n.y(), increment);
+}
+
+// Which face column a position along the face (from the centre, positive left) belongs to:
+// 0 left of the left slot's centre, 1 between the slots' centres, 2 right of the right one's.
+int face_column(double s, double left_slot_center, double right_slot_center) {
+  return s >= left_slot_center ? 0 : s > right_slot_center ? 1 : 2;
 }
 
 }  // namespace
@@ -119,11 +122,8 @@ bool PalletDetector::refit_by_columns(const PalletFeatures& f, Vec2& centre, Vec
   for (int pass = 0; pass < 2; ++pass) {
     const Vec2 u{-fn.y(), fn.x()};
     std::size_t kept = 0;
-    // Columns split at the slot centres: left of the left slot, between, right of the right.
     const auto in_column = [&f](int col, double s) {
-      return col == 0   ? s >= f.slot_center_left
-             : col == 1 ? s > f.slot_center_right && s < f.slot_center_left
-                        : s <= f.slot_center_right;
+      return face_column(s, f.slot_center_left, f.slot_center_right) == col;
     };
     for (int col = 0; col < 3; ++col) {
       std::size_t k = 0;
@@ -427,7 +427,7 @@ bool PalletDetector::drop_recessed_column(const PalletFeatures& f, Vec2& centre,
   const double sigma = config_.range_sigma_m;
   const Vec2 u{-n.y(), n.x()};
   const auto column_of = [&f](double s) {
-    return s >= f.slot_center_left ? 0 : s > f.slot_center_right ? 1 : 2;
+    return face_column(s, f.slot_center_left, f.slot_center_right);
   };
   std::array<double, 3> sum_s{}, sum_d{};
   std::array<std::size_t, 3> count{};
@@ -454,20 +454,17 @@ bool PalletDetector::drop_recessed_column(const PalletFeatures& f, Vec2& centre,
     const double t = (s[k] - s[i]) / (s[j] - s[i]);
     return dep[k] - (dep[i] + t * (dep[j] - dep[i]));
   };
-  const auto tolerance = [&](int k) {
-    double v = 0.0;
-    for (int c = 0; c < 3; ++c) v += 1.0 / static_cast<double>(count[c]);
-    (void)k;
-    return 3.0 * sigma * std::sqrt(v);
-  };
+  double inverse_counts = 0.0;
+  for (int c = 0; c < 3; ++c) inverse_counts += 1.0 / static_cast<double>(count[c]);
+  const double tolerance = 3.0 * sigma * std::sqrt(inverse_counts);
   constexpr std::array<std::array<int, 3>, 3> kPairs{{{0, 1, 2}, {1, 2, 0}, {0, 2, 1}}};
   int accepted = -1, behind = 0;
   for (int p = 0; p < 3; ++p) {
     const auto [i, j, k] = kPairs[p];
     if (std::abs(s[j] - s[i]) < 1e-6) return false;
     const double r = residual(i, j, k);
-    if (r < -tolerance(k)) continue;  // the third column in front: not the face
-    if (r > tolerance(k)) {
+    if (r < -tolerance) continue;  // the third column in front: not the face
+    if (r > tolerance) {
       ++behind;
       accepted = p;
     }
@@ -567,8 +564,7 @@ void PalletDetector::assess(PalletDetection& d, const Vec2& centre, const Vec2& 
     rays_[k++] = FaceRay{s, cos_incidence};
     sin_sum += std::sqrt(std::max(0.0, 1.0 - cos_incidence * cos_incidence));
     // Columns split at the slot centres, as in the column refit.
-    const std::size_t col = s >= d.left.center_m ? 0 : s > d.right.center_m ? 1 : 2;
-    ++per_column[col];
+    ++per_column[static_cast<std::size_t>(face_column(s, d.left.center_m, d.right.center_m))];
   }
   const LineBound b = line_fit_bound(std::span<const FaceRay>(rays_.data(), k), sigma);
   d.sigma_yaw_rad = b.sigma_yaw_rad;
