@@ -53,6 +53,11 @@ PalletDetection PalletDetector::detect(const hokuyo::Scan& scan, const Voi& voi)
 
 PalletDetection PalletDetector::detect_points(const PointSet& points, const Voi& voi,
                                               double angle_increment_rad) {
+  return detect_in(points, voi, angle_increment_rad, true);
+}
+
+PalletDetection PalletDetector::detect_in(const PointSet& points, const Voi& voi,
+                                          double angle_increment_rad, bool oblique_sweeps) {
   all_points_ = points;
   PointSet in_voi{voi_pts_, voi_steps_, 0};
   cull_to_voi(points, voi, in_voi);
@@ -62,9 +67,43 @@ PalletDetection PalletDetector::detect_points(const PointSet& points, const Voi&
     d.voi_points = in_voi.size;
     return d;
   }
-  PalletDetection d = config_.estimator == FaceEstimator::kHough
-                          ? detect_hough(in_voi, voi, angle_increment_rad)
-                          : detect_edgefind(in_voi, voi, angle_increment_rad);
+  if (config_.estimator == FaceEstimator::kHough) {
+    PalletDetection d = detect_hough(in_voi, voi, angle_increment_rad);
+    d.voi_points = in_voi.size;
+    return d;
+  }
+  PalletDetection d = detect_edgefind(in_voi, voi, angle_increment_rad);
+  // A face seen 40 deg or more off its normal is outside EDGEFIND's sweep, and on a stringer
+  // pallet the stringers' sides (long, dense lines through the slots) win the orientation
+  // consensus over the few returns of the column fronts. Sweeps centred either side of the
+  // bearing give the face its own chance; the classifier decides. Only when the first failed
+  // and no face normal is known: a detection found head-on is never second-guessed.
+  // Not after a refusal that is about what stands there rather than how it was seen: too few
+  // returns, or columns repeating like a fence's.
+  const bool refused_for_what_it_is =
+      d.reason == kFewFacePoints || d.reason == kPeriodic || d.reason == kManySlots;
+  if (oblique_sweeps && !d.detected && !voi.has_normal && !refused_for_what_it_is &&
+      config_.oblique_offset_rad > 0.0) {
+    const double bearing = std::atan2(voi.y_m, voi.x_m);
+    for (const double side : {1.0, -1.0}) {
+      Voi oblique = voi;
+      oblique.has_normal = true;
+      oblique.normal_rad = bearing + side * config_.oblique_offset_rad;
+      oblique.normal_half_span_rad = config_.oblique_half_span_rad;
+      PalletDetection o = detect_edgefind(in_voi, oblique, angle_increment_rad);
+      // A face nearer head-on was the first attempt's to find: what it refused (a fence's
+      // periodic columns, say) is not taken from a sweep that started elsewhere. Beyond 65 deg a
+      // face is a few rays a column: the side of a stack, seen edge-on, passes for one.
+      const double off_sight =
+          std::abs(std::remainder(o.yaw_rad - std::atan2(o.y_m, o.x_m), 2.0 * M_PI));
+      if (o.detected && off_sight >= config_.oblique_min_off_sight_rad &&
+          off_sight <= config_.oblique_max_off_sight_rad) {
+        o.oblique = true;
+        d = o;
+        break;
+      }
+    }
+  }
   d.voi_points = in_voi.size;
   return d;
 }
@@ -653,7 +692,9 @@ std::span<const PalletDetection> PalletDetector::detect_all_points(const PointSe
     if (p.squaredNorm() > max_r2) continue;
     arc = 0.0;
     const Voi voi{p.x(), p.y(), config_.search_radius_m};
-    const PalletDetection det = detect_points(points, voi, angle_increment_rad);
+    // Without the operator's volume of interest the oblique sweeps stay off: every window of
+    // the scan would get three chances to see a pallet in clutter.
+    const PalletDetection det = detect_in(points, voi, angle_increment_rad, false);
     if (!det.detected) continue;
     bool merged = false;
     for (std::size_t j = 0; j < found_count_; ++j) {

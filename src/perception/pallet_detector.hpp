@@ -27,6 +27,13 @@ struct PalletDetectorConfig {
   double edge_nu = 3.0;
   int edge_normals = 24;
   double sweep_half_span_rad = 0.80;
+  // When that finds no pallet: two more sweeps centred this far either side of the bearing
+  // (0 turns them off), each +-oblique_half_span_rad wide: faces 20-70 deg off the line of sight.
+  double oblique_offset_rad = 0.75;
+  double oblique_half_span_rad = 0.45;
+  // ...and what they find counts only 30-65 deg off the line of sight.
+  double oblique_min_off_sight_rad = 0.52;
+  double oblique_max_off_sight_rad = 1.13;
   Selection selection = Selection::kNthElement;
   double box_depth_m = 0.20;          // epsilon: the box around the edge (10-40 cm work)
   double box_margin_m = 0.08;         // box extends this far past each end of the edge
@@ -103,6 +110,8 @@ struct PalletDetection {
   // The middle column stood in front of both outer ones: one of them is broken back, one scan
   // cannot tell which, and sigma_yaw_rad includes half the yaw difference of the two readings.
   bool yaw_ambiguous = false;
+  // Found by one of the oblique sweeps (the face 20-70 deg off the line of sight).
+  bool oblique = false;
 };
 
 class PalletDetector {
@@ -122,6 +131,8 @@ class PalletDetector {
   [[nodiscard]] const PalletDetectorConfig& config() const { return config_; }
 
  private:
+  PalletDetection detect_in(const PointSet& points, const Voi& voi, double angle_increment_rad,
+                            bool oblique_sweeps);
   PalletDetection detect_edgefind(const PointSet& voi_points, const Voi& voi, double increment);
   PalletDetection detect_hough(const PointSet& voi_points, const Voi& voi, double increment);
   bool measure_slots(const Vec2& centre, const Vec2& along, double spacing, PalletFeatures& f,

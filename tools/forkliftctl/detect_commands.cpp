@@ -91,6 +91,7 @@ json detection_json(std::size_t index, const fp::PalletDetection& d, double elap
     j["min_column_returns"] = d.min_column_returns;
     j["recessed_column"] = d.recessed_column;
     j["yaw_ambiguous"] = d.yaw_ambiguous;
+    j["oblique"] = d.oblique;
   }
   j["elapsed_us"] = elapsed_us;
   return j;

@@ -324,6 +324,67 @@ TEST(PalletDetector, AFenceIsNotAPallet) {
   }
 }
 
+// A stringer pallet seen 45-60 deg off its face normal: the stringers' sides, long dense lines
+// through the slots, win the head-on sweep's orientation consensus over the column fronts' few
+// returns. The oblique sweeps find the face, in its place; with them turned off it is missed.
+TEST(PalletDetector, AGmaSeenObliquelyIsFoundByTheObliqueSweeps) {
+  PalletDetectorConfig head_on_only;
+  head_on_only.oblique_offset_rad = 0.0;
+  PalletDetector detector, head_on(head_on_only);
+  std::mt19937_64 rng(11);
+  int found = 0, found_head_on = 0;
+  for (int k = 0; k < 20; ++k) {
+    testing::Scene scene;
+    const Vec2 face{2.8 + 0.04 * k, 0.1 - 0.01 * k};
+    const double side = k % 2 == 0 ? 1.0 : -1.0;
+    const double off_sight = (45.0 + 0.75 * k) * kDeg;
+    const double yaw = std::atan2(face.y(), face.x()) + side * off_sight;
+    scene.add_pallet(testing::gma(), face, yaw);
+    const auto scan = testing::render(scene, {}, rng);
+    const Voi voi{face.x(), face.y() + 0.1, 1.0};
+    const bool seen_head_on = head_on.detect(*scan, voi).detected;
+    found_head_on += seen_head_on ? 1 : 0;
+    const auto d = detector.detect(*scan, voi);
+    if (!d.detected) continue;
+    ++found;
+    EXPECT_EQ(d.oblique, !seen_head_on) << k;
+    EXPECT_EQ(std::string(d.classification.type), "gma") << k;
+    EXPECT_NEAR(d.x_m, face.x(), 0.03) << k;
+    EXPECT_NEAR(d.y_m, face.y(), 0.03) << k;
+    EXPECT_NEAR(wrap(d.yaw_rad - yaw), 0.0, 1.5 * kDeg) << k;
+  }
+  EXPECT_GE(found, 15);
+  EXPECT_LE(found_head_on, 5);
+}
+
+// The fence seen at 30-45 deg: where its periodic columns are refused head-on, that refusal is
+// not second-guessed by a sweep started elsewhere, so the oblique sweeps add no false positive.
+// (Head-on, 4 of these 20 still pass for a pallet: the periodic rule's known weakness at an
+// angle, in docs/perception.md.)
+TEST(PalletDetector, TheObliqueSweepsAddNoFalsePositiveOnAFenceAtAnAngle) {
+  PalletDetectorConfig head_on_only;
+  head_on_only.oblique_offset_rad = 0.0;
+  PalletDetector detector, head_on(head_on_only);
+  std::mt19937_64 rng(12);
+  int false_positives = 0;
+  for (int k = 0; k < 20; ++k) {
+    testing::Scene scene;
+    const double yaw = (k % 2 == 0 ? 1.0 : -1.0) * (30.0 + 0.75 * k) * kDeg;
+    const Vec2 centre{1.4 + 0.1 * k, 0.0};
+    const Vec2 along{-std::sin(yaw), std::cos(yaw)};
+    for (double s = -2.0 + 0.01 * k; s < 2.0; s += 0.45) {
+      scene.add_box(centre + along * s, yaw, 0.025, 0.025);
+    }
+    const auto scan = testing::render(scene, {}, rng);
+    const Voi voi{centre.x(), centre.y(), 1.0};
+    const auto d = detector.detect(*scan, voi);
+    EXPECT_EQ(d.detected, head_on.detect(*scan, voi).detected) << k;
+    EXPECT_FALSE(d.oblique) << k;
+    false_positives += d.detected ? 1 : 0;
+  }
+  EXPECT_LE(false_positives, 4);
+}
+
 // Two EPALs side by side, 0.1-0.3 m apart, no volume of interest: two faces, each in its place,
 // and no third one made of a column of each.
 TEST(PalletDetector, WithoutAVolumeOfInterestNeighboursAreTwoFacesNotThree) {
