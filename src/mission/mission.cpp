@@ -83,8 +83,6 @@ const char* to_string(Phase phase) {
       return "law";
     case Phase::kFineSweep:
       return "fine_sweep";
-    case Phase::kRetreat:
-      return "retreat";
     case Phase::kDriveIn:
       return "drive_in";
     case Phase::kLowerToTravel:
@@ -683,25 +681,6 @@ void Mission::step_approach(const MissionInputs& in, MissionOutputs& out) {
       (void)follow_line(in, target_line(), v, out, d < c.fine_from_m);
       break;
     }
-    case Phase::kRetreat: {
-      // Straight back from a pre-insertion pose that was not good enough, then the law again.
-      const double back = c.pre_insertion_gap_m + c.retreat_m - tips_to_face(in.vehicle);
-      if (back <= c.stop_tolerance_m) {
-        stand(out);
-        if (in.standing) {
-          steering_->reset(in.steer_rad);
-          status_.phase = Phase::kLaw;
-          phase_since_s_ = in.now_s;
-        }
-        return;
-      }
-      out.setpoint.motion = true;
-      out.setpoint.speed_mps = -std::min(
-          c.back_out_speed_mps, stopping_speed(back, c.stop_decel_mps2, 0.03, c.stop_tolerance_m));
-      out.setpoint.steer_rad = 0.0;
-      steer_cmd_ = 0.0;
-      break;
-    }
     default:
       break;
   }
@@ -788,7 +767,15 @@ void Mission::step_align(const MissionInputs& in, MissionOutputs& out) {
         fail("could not align", in.now_s);
         return;
       }
-      enter(State::kApproach, in.now_s, Phase::kRetreat);
+      // Back onto the line, not straight back: a manoeuvre (reversing) to retreat_m behind the
+      // pre-insertion pose, planned from the estimate as it is now, then the law again. Straight
+      // back kept the heading error, and the law's 1.5 m only halved it per try (a wide start's
+      // approach came in 2.5 deg off and failed its three tries).
+      enter(State::kApproach, in.now_s, Phase::kPlanning);
+      request_plan(in, target_line(),
+                   -(c.pre_insertion_gap_m + c.retreat_m + c.tine_length_m + c.heel_offset_m), out);
+      out.plan_request.allow_direct = false;
+      out.plan_request.converged_by_along_m = 0.0;
       break;
     }
     default:

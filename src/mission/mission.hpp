@@ -70,7 +70,6 @@ enum class Phase : std::uint8_t {
   kManoeuvre,
   kLaw,
   kFineSweep,
-  kRetreat,
   kDriveIn,
   kLowerToTravel,
   kScript,   // calibration: the scripted moves
@@ -154,7 +153,8 @@ struct MissionConfig {
   double align_heading_rad = 0.012;
   double align_sigma_m = 0.006;  // the filter's lateral 1-sigma must be below this
   int align_retries = 2;
-  double retreat_m = 1.5;
+  double retreat_m =
+      2.5;  // a failed alignment manoeuvres back this far behind the pre-insertion pose
   double slot_margin_m = 0.03;         // kept between a tine and a block while inserting
   double heel_clearance_m = 0.04;      // heel to face when fully in
   double bed_edge_clearance_m = 0.02;  // heel to the bed edge, at most

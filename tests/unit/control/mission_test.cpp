@@ -10,6 +10,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <numbers>
 #include <optional>
 #include <string>
 #include <vector>
@@ -180,6 +181,7 @@ class Rig {
   [[nodiscard]] const sim::ForkliftState& truck() const { return truck_.state(); }
   [[nodiscard]] int plan_requests() const { return plan_requests_; }
   [[nodiscard]] const control::ApproachPlan& plan() const { return plan_; }
+  [[nodiscard]] const control::ApproachRequest& last_request() const { return last_request_; }
 
   // The scripted world and faults.
   std::optional<geometry::Pose2> pallet = geometry::Pose2{5.0, 0.0, 0.0};  // face centre, site
@@ -328,6 +330,49 @@ TEST(Mission, GroundPickupRunsEveryStateWithAHeartbeatWhileRunning) {
   EXPECT_FALSE(rig.out().active);
   expect_stands_with_tines_still(rig.out());
   expect_settles(rig);
+}
+
+// Not aligned at the pre-insertion pose: not straight back (that keeps the heading error), but a
+// manoeuvre planned without the direct option back onto the line, retreat_m behind the
+// pre-insertion pose, then the law again; after align_retries such tries, a named failure.
+TEST(Mission, AFailedAlignmentManoeuvresBackOntoTheLineAndTriesAgain) {
+  MissionConfig c;
+  c.align_lateral_m = -1.0;  // never met: every check fails
+  c.align_heading_rad = 0.0;
+  c.align_retries = 1;
+  Rig rig(c);
+  ASSERT_TRUE(rig.mission().start(ground_pickup(), rig.now_s()));
+  ASSERT_TRUE(rig.run_to(State::kAlign));
+  ASSERT_TRUE(rig.run_to(State::kApproach, 30.0))
+      << to_string(rig.state()) << ": " << rig.status().failure << " in "
+      << to_string(rig.status().failed_in);
+  EXPECT_EQ(rig.status().phase, Phase::kPlanning);
+  EXPECT_EQ(rig.status().align_attempts, 1);
+  EXPECT_EQ(rig.plan_requests(), 2);
+  EXPECT_FALSE(rig.last_request().allow_direct);
+  const double axle_along =
+      -(c.pre_insertion_gap_m + c.retreat_m + c.tine_length_m + c.heel_offset_m);
+  EXPECT_NEAR(rig.last_request().pre_insertion_along_m, axle_along, 1e-9);
+  double slowest = 0.0;
+  ASSERT_TRUE(rig.run_until(
+      [&](const Rig& r) {
+        slowest = std::min(slowest, r.truck().speed_mps);
+        return r.status().phase == Phase::kLaw;
+      },
+      60.0));
+  EXPECT_EQ(rig.plan().kind, control::ApproachKind::kManoeuvre);
+  EXPECT_LT(slowest, -0.1);  // it reversed
+  // On the line (the pallet at x = 5 m, facing +x), the drive axle at the manoeuvre's goal.
+  const double axle_x = rig.truck().x_m - c.heel_offset_m * std::cos(rig.truck().yaw_rad);
+  EXPECT_NEAR(axle_x, 5.0 + axle_along, 0.05);
+  EXPECT_NEAR(rig.truck().y_m, 0.0, 0.01);
+  EXPECT_NEAR(rig.truck().yaw_rad, 0.0, 0.5 * std::numbers::pi / 180.0);
+  ASSERT_TRUE(rig.run_to_end(60.0));
+  EXPECT_EQ(rig.state(), State::kFailed);
+  EXPECT_EQ(rig.status().failed_in, State::kAlign);
+  EXPECT_EQ(std::string(rig.status().failure), "could not align");
+  EXPECT_EQ(rig.status().align_attempts, 2);
+  expect_stands_with_tines_still(rig.out());
 }
 
 // ---- Every state's timeout -----------------------------------------------------------------
