@@ -38,8 +38,6 @@ namespace forklift::app {
 
 namespace {
 
-constexpr double kDegToRad = M_PI / 180.0;
-
 // The safety devices of the configuration, as drivers over the lines and the Modbus client that
 // build_devices() opened. Members are optional: what the configuration does not fit stays empty.
 struct SafetyDrivers {
