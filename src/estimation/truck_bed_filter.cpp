@@ -1,6 +1,8 @@
 #include "estimation/truck_bed_filter.hpp"
 
 #include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+#include <algorithm>
 #include <cmath>
 
 namespace forklift::estimation {
@@ -13,16 +15,61 @@ double sq(double v) {
 
 }  // namespace
 
+void EdgeTrace::add(const geometry::Point2& p, double min_spacing_m) {
+  if (count > 0) {
+    const geometry::Point2& last = points[(next + kCapacity - 1) % kCapacity];
+    if (std::hypot(p.x_m - last.x_m, p.y_m - last.y_m) < min_spacing_m) return;
+  }
+  points[next] = p;
+  next = (next + 1) % kCapacity;
+  if (count < kCapacity) ++count;
+}
+
+bool trace_yaw(const EdgeTrace& trace, double yaw_hint, double min_extent_m, double max_rms_m,
+               double& yaw) {
+  if (trace.count < 5) return false;
+  Eigen::Vector2d mean = Eigen::Vector2d::Zero();
+  for (std::size_t i = 0; i < trace.count; ++i) {
+    mean += Eigen::Vector2d(trace.points[i].x_m, trace.points[i].y_m);
+  }
+  mean /= static_cast<double>(trace.count);
+  Eigen::Matrix2d scatter = Eigen::Matrix2d::Zero();
+  for (std::size_t i = 0; i < trace.count; ++i) {
+    const Eigen::Vector2d d = Eigen::Vector2d(trace.points[i].x_m, trace.points[i].y_m) - mean;
+    scatter += d * d.transpose();
+  }
+  // The principal direction is the line's; the other eigenvalue is the scatter across it.
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(scatter);
+  const Eigen::Vector2d along = eig.eigenvectors().col(1);
+  double lo = 0.0, hi = 0.0;
+  for (std::size_t i = 0; i < trace.count; ++i) {
+    const double t = along.dot(Eigen::Vector2d(trace.points[i].x_m, trace.points[i].y_m) - mean);
+    lo = std::min(lo, t);
+    hi = std::max(hi, t);
+  }
+  const double rms =
+      std::sqrt(std::max(eig.eigenvalues()(0), 0.0) / static_cast<double>(trace.count));
+  if (hi - lo < min_extent_m || rms > max_rms_m) return false;
+  // The normal: the line's direction turned a quarter, the way that points along the hint.
+  const double a = std::atan2(along.x(), -along.y());
+  yaw = std::cos(a - yaw_hint) >= 0.0 ? a : geometry::wrap_angle(a + M_PI);
+  return true;
+}
+
 void TruckBedFilter::initialise_from_voi(const geometry::Point2& voi, const geometry::Pose2& truck,
                                          const BedPriorConfig& prior) {
   const double yaw = std::atan2(voi.y_m - truck.y_m, voi.x_m - truck.x_m);
   const double rho = std::cos(yaw) * voi.x_m + std::sin(yaw) * voi.y_m - prior.edge_before_voi_m;
   x_ << prior.nominal_height_m, rho, yaw;
+  prior_yaw_ = yaw;
   p_ = Eigen::Vector3d(sq(prior.sigma_height_m), sq(prior.sigma_edge_m), sq(prior.sigma_yaw_rad))
            .asDiagonal();
   initialised_ = true;
   rejections_in_a_row_ = 0;
   accepted_ = rejected_ = two_sided_ = 0;
+  refused_by_trace_ = 0;
+  left_trace_.clear();
+  right_trace_.clear();
 }
 
 void TruckBedFilter::initialise(const BedMeasurement& m) {
@@ -47,6 +94,8 @@ void TruckBedFilter::predict(double distance_driven_m) {
 BedUpdate TruckBedFilter::update(const BedMeasurement& m) {
   if (!initialised_) return BedUpdate::kNotInitialised;
   const bool both = m.has_left && m.has_right;
+  if (m.has_left) left_trace_.add(m.left, config_.trace_point_spacing_m);
+  if (m.has_right) right_trace_.add(m.right, config_.trace_point_spacing_m);
   // One edge point cannot turn the line reliably while its heading is still the prior's: until
   // both sides have been seen, a one-sided point moves only the height and the edge's distance.
   const bool hold_yaw = !both && two_sided_ < config_.two_sided_before_one_sided;
@@ -58,6 +107,13 @@ BedUpdate TruckBedFilter::update(const BedMeasurement& m) {
     // edge obliquely, at the bed's height, and makes a pair turned by 0.4-0.9 rad. A bed really
     // turned that far from the VOI's bearing is not found (a named failure, not a wrong line).
     const double yaw_m = std::atan2(-(m.left.x_m - m.right.x_m), m.left.y_m - m.right.y_m);
+    double trace_line_yaw = 0.0;
+    if (contradicting_trace(yaw_m, trace_line_yaw) != nullptr) {
+      // Not counted towards re-initialising: that would start the line from this very pair.
+      ++rejected_;
+      ++refused_by_trace_;
+      return BedUpdate::kRejected;
+    }
     if (std::abs(geometry::wrap_angle(yaw_m - x_(2))) > config_.max_pair_yaw_change_rad) {
       ++rejected_;
       // A run of them, though, says the line is the wrong one (it came from such a pair): the
@@ -126,6 +182,22 @@ BedUpdate TruckBedFilter::update(const BedMeasurement& m) {
   ++accepted_;
   if (both) ++two_sided_;
   return BedUpdate::kAccepted;
+}
+
+const EdgeTrace* TruckBedFilter::contradicting_trace(double pair_yaw,
+                                                     double& trace_line_yaw) const {
+  for (const EdgeTrace* t : {&left_trace_, &right_trace_}) {
+    // A trace far from the prior's heading ran along the bed's side, not its rear edge.
+    if (trace_yaw(*t, pair_yaw, config_.trace_min_extent_m, config_.trace_max_rms_m,
+                  trace_line_yaw) &&
+        std::abs(geometry::wrap_angle(trace_line_yaw - prior_yaw_)) <=
+            config_.trace_max_off_prior_rad &&
+        std::abs(geometry::wrap_angle(trace_line_yaw - pair_yaw)) >
+            config_.trace_pair_tolerance_rad) {
+      return t;
+    }
+  }
+  return nullptr;
 }
 
 geometry::Pose2 TruckBedFilter::edge_at(const geometry::Point2& p) const {

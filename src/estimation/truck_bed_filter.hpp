@@ -7,6 +7,8 @@
 // filter); detections beyond the chi-square gate are counted and not used. Fixed size, no
 // allocation.
 #include <Eigen/Core>
+#include <array>
+#include <cstddef>
 #include <cstdint>
 
 #include "geometry/pose2.hpp"
@@ -49,7 +51,33 @@ struct TruckBedFilterConfig {
   std::uint32_t reinit_after_rejections = 15;
   std::uint32_t two_sided_before_one_sided = 5;  // accepted two-sided updates first
   double max_pair_yaw_change_rad = 0.3;  // a pair's own heading this far off the estimate: not it
+  // One plane's own edge points, as the truck turns or moves sideways, trace the edge line. A
+  // plane that passes outside the bed's corner meets its side instead, at the same height and as
+  // sharp an edge, and the pair it makes is turned by tenths of a radian; while driving straight
+  // it even stays put. A trace this long (across the plane), and straight within the residual,
+  // outvotes a pair that disagrees with it by more than the tolerance.
+  double trace_min_extent_m = 0.3;
+  double trace_max_rms_m = 0.015;
+  double trace_pair_tolerance_rad = 0.12;
+  double trace_max_off_prior_rad = 0.5;  // farther from the prior's heading: the bed's side
+  double trace_point_spacing_m = 0.02;   // a point nearer than this to the last kept is not kept
 };
+
+// The last points one vertical plane found on an edge, site frame, a fixed ring.
+struct EdgeTrace {
+  static constexpr std::size_t kCapacity = 32;
+  std::array<geometry::Point2, kCapacity> points{};
+  std::size_t count = 0;
+  std::size_t next = 0;
+  void clear() { count = next = 0; }
+  void add(const geometry::Point2& p, double min_spacing_m);
+};
+
+// The line through a trace (total least squares): its inward normal's angle, taking the one of
+// the two normals nearest `yaw_hint`. False when the trace is shorter than `min_extent_m` along
+// the line or scatters more than `max_rms_m` about it.
+bool trace_yaw(const EdgeTrace& trace, double yaw_hint, double min_extent_m, double max_rms_m,
+               double& yaw);
 
 // kIgnored: a one-sided measurement before both sides have fixed the bed's heading (one edge
 // point against the prior's loose heading would turn the line about it).
@@ -89,9 +117,13 @@ class TruckBedFilter {
   [[nodiscard]] std::uint64_t accepted() const { return accepted_; }
   [[nodiscard]] std::uint64_t rejected() const { return rejected_; }
   [[nodiscard]] double last_mahalanobis2() const { return last_d2_; }
+  // Pairs refused because a plane's own trace disagreed with them.
+  [[nodiscard]] std::uint64_t refused_by_trace() const { return refused_by_trace_; }
 
  private:
   void initialise(const BedMeasurement& m);
+  // The plane trace (if any) whose line disagrees with a pair's heading; its line's in `yaw`.
+  [[nodiscard]] const EdgeTrace* contradicting_trace(double pair_yaw, double& yaw) const;
 
   TruckBedFilterConfig config_;
   BedVector x_ = BedVector::Zero();
@@ -102,6 +134,9 @@ class TruckBedFilter {
   std::uint64_t two_sided_ = 0;  // accepted updates with both points
   std::uint32_t rejections_in_a_row_ = 0;
   double last_d2_ = 0.0;
+  EdgeTrace left_trace_, right_trace_;
+  std::uint64_t refused_by_trace_ = 0;
+  double prior_yaw_ = 0.0;  // the heading initialise_from_voi() assumed
 };
 
 }  // namespace forklift::estimation

@@ -123,8 +123,7 @@ PalletMeasurement measure(std::mt19937_64& rng, const geometry::Pose2& truth, do
                           double lateral_bias = 0.0) {
   std::normal_distribution<double> n(0.0, 1.0);
   PalletMeasurement m;
-  const double sl = 0.004 + 0.003 * range, sd = 0.004 + 0.002 * range,
-               sy = 0.003 + 0.002 * range;
+  const double sl = 0.004 + 0.003 * range, sd = 0.004 + 0.002 * range, sy = 0.003 + 0.002 * range;
   const double dl = sl * n(rng) + lateral_bias, dd = sd * n(rng);
   m.face = {truth.x_m + dd * std::cos(truth.yaw_rad) - dl * std::sin(truth.yaw_rad),
             truth.y_m + dd * std::sin(truth.yaw_rad) + dl * std::cos(truth.yaw_rad),
@@ -237,6 +236,95 @@ TEST(TruckBedFilter, PriorFromTheVoiThenDetectionsFindTheBed) {
   wrong.height_m = 0.6;
   EXPECT_EQ(f.update(wrong), BedUpdate::kRejected);
   EXPECT_EQ(f.rejected(), 1U);
+}
+
+// The line through one plane's edge points: its inward normal, the one nearer the hint; nothing
+// from a trace too short across the plane or too scattered to be a line.
+TEST(EdgeTrace, TraceYawKnownAnswers) {
+  EdgeTrace t;
+  for (int i = 0; i < 8; ++i) {
+    const double y = -0.3 + 0.08 * i;
+    t.add({7.0 + 0.2 * y, y}, 0.02);
+  }
+  double yaw = 0.0;
+  ASSERT_TRUE(trace_yaw(t, 0.0, 0.3, 0.015, yaw));
+  EXPECT_NEAR(yaw, std::atan2(-0.2, 1.0), 1e-9);
+  ASSERT_TRUE(trace_yaw(t, 3.0, 0.3, 0.015, yaw));  // the hint picks the other normal
+  EXPECT_NEAR(geometry::wrap_angle(yaw - std::atan2(0.2, -1.0)), 0.0, 1e-9);
+  EXPECT_FALSE(trace_yaw(t, 0.0, 0.7, 0.015, yaw));  // 0.57 m long: short of 0.7
+  EdgeTrace scattered;
+  for (int i = 0; i < 8; ++i) scattered.add({7.0 + (i % 2 == 0 ? 0.05 : -0.05), 0.1 * i}, 0.02);
+  EXPECT_FALSE(trace_yaw(scattered, 0.0, 0.3, 0.015, yaw));
+  EdgeTrace few;
+  for (int i = 0; i < 4; ++i) few.add({7.0, 0.2 * i}, 0.02);
+  EXPECT_FALSE(trace_yaw(few, 0.0, 0.3, 0.015, yaw));
+  // Points nearer than the spacing to the last kept are not kept; the ring keeps the last 32.
+  EdgeTrace ring;
+  ring.add({0.0, 0.0}, 0.02);
+  ring.add({0.0, 0.01}, 0.02);
+  EXPECT_EQ(ring.count, 1U);
+  for (int i = 1; i <= 40; ++i) ring.add({0.0, 0.05 * i}, 0.02);
+  EXPECT_EQ(ring.count, EdgeTrace::kCapacity);
+}
+
+// Trial 321 of the default campaign, in miniature. The bed's rear edge is x = 8.3 + tan(0.17)
+// (y - 0.9) (yaw -0.17), its right corner at y = -0.3. The left plane traces the edge while the
+// truck turns; the right plane passes outside the corner and meets the side 0.6 m deeper, which
+// makes pairs at +0.29 rad: within the guard's 0.3 rad of the prior (on the VOI's bearing). Those
+// are refused while the trace disagrees, and do not fix the line; a pair with both points on the
+// rear edge does.
+TEST(TruckBedFilter, APairThroughTheBedsSideIsRefusedByTheOtherPlanesTrace) {
+  TruckBedFilter f;
+  f.initialise_from_voi({8.7, 0.27}, {0.0, 0.0, 0.0}, BedPriorConfig{});
+  const double slope = std::tan(0.17);
+  const auto edge_x = [&](double y) { return 8.3 + slope * (y - 0.9); };
+  BedMeasurement m;
+  m.height_m = 1.33;
+  m.range_m = 5.0;
+  m.has_right = false;
+  for (int i = 0; i < 10; ++i) {  // the truck turning: the left point sweeps along the edge
+    const double y = -0.2 + 0.1 * i;
+    m.left = {edge_x(y), y};
+    EXPECT_NE(f.update(m), BedUpdate::kNotInitialised);
+  }
+  EXPECT_FALSE(f.line_fixed());
+  m.has_right = true;
+  m.left = {edge_x(0.96), 0.96};
+  m.right = {8.72, -0.42};  // on the side, beyond the corner
+  for (int i = 0; i < 20; ++i) EXPECT_EQ(f.update(m), BedUpdate::kRejected) << i;
+  EXPECT_EQ(f.refused_by_trace(), 20U);
+  EXPECT_FALSE(f.line_fixed());
+  m.right = {edge_x(-0.1), -0.1};  // both on the rear edge
+  EXPECT_EQ(f.update(m), BedUpdate::kAccepted);
+  EXPECT_TRUE(f.line_fixed());
+  EXPECT_NEAR(f.yaw_rad(), -0.17, 0.01);
+  // Without the trace (no turn before the pairs) the side pair would have fixed the line.
+  TruckBedFilter straight;
+  straight.initialise_from_voi({8.7, 0.27}, {0.0, 0.0, 0.0}, BedPriorConfig{});
+  m.right = {8.72, -0.42};
+  EXPECT_EQ(straight.update(m), BedUpdate::kAccepted);
+  EXPECT_GT(straight.yaw_rad(), 0.2);
+}
+
+// A trace along the bed's side (a plane moving along it, far from the prior's heading) says
+// nothing about the rear edge: pairs on the edge are not refused by it.
+TEST(TruckBedFilter, ATraceAlongTheSideDoesNotRefuseTheEdge) {
+  TruckBedFilter f;
+  f.initialise_from_voi({8.0, 0.0}, {0.0, 0.0, 0.0}, BedPriorConfig{});
+  BedMeasurement m;
+  m.height_m = 1.2;
+  m.range_m = 5.0;
+  m.has_left = false;
+  for (int i = 0; i < 10; ++i) {
+    m.right = {7.6 + 0.1 * i, -1.2};  // along the side y = -1.2
+    (void)f.update(m);
+  }
+  m.has_left = true;
+  m.left = {7.5, 0.5};
+  m.right = {7.5, -0.5};
+  EXPECT_EQ(f.update(m), BedUpdate::kAccepted);
+  EXPECT_EQ(f.refused_by_trace(), 0U);
+  EXPECT_NEAR(f.yaw_rad(), 0.0, 1e-9);
 }
 
 }  // namespace
