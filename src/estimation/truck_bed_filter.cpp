@@ -107,8 +107,7 @@ BedUpdate TruckBedFilter::update(const BedMeasurement& m) {
     // edge obliquely, at the bed's height, and makes a pair turned by 0.4-0.9 rad. A bed really
     // turned that far from the VOI's bearing is not found (a named failure, not a wrong line).
     const double yaw_m = std::atan2(-(m.left.x_m - m.right.x_m), m.left.y_m - m.right.y_m);
-    double trace_line_yaw = 0.0;
-    if (contradicting_trace(yaw_m, trace_line_yaw) != nullptr) {
+    if (pair_contradicts_a_trace(yaw_m)) {
       // Not counted towards re-initialising: that would start the line from this very pair.
       ++rejected_;
       ++refused_by_trace_;
@@ -184,9 +183,9 @@ BedUpdate TruckBedFilter::update(const BedMeasurement& m) {
   return BedUpdate::kAccepted;
 }
 
-const EdgeTrace* TruckBedFilter::contradicting_trace(double pair_yaw,
-                                                     double& trace_line_yaw) const {
+bool TruckBedFilter::pair_contradicts_a_trace(double pair_yaw) const {
   for (const EdgeTrace* t : {&left_trace_, &right_trace_}) {
+    double trace_line_yaw = 0.0;
     // A trace far from the prior's heading ran along the bed's side, not its rear edge.
     if (trace_yaw(*t, pair_yaw, config_.trace_min_extent_m, config_.trace_max_rms_m,
                   trace_line_yaw) &&
@@ -194,10 +193,10 @@ const EdgeTrace* TruckBedFilter::contradicting_trace(double pair_yaw,
             config_.trace_max_off_prior_rad &&
         std::abs(geometry::wrap_angle(trace_line_yaw - pair_yaw)) >
             config_.trace_pair_tolerance_rad) {
-      return t;
+      return true;
     }
   }
-  return nullptr;
+  return false;
 }
 
 geometry::Pose2 TruckBedFilter::edge_at(const geometry::Point2& p) const {

@@ -122,8 +122,8 @@ class TruckBedFilter {
 
  private:
   void initialise(const BedMeasurement& m);
-  // The plane trace (if any) whose line disagrees with a pair's heading; its line's in `yaw`.
-  [[nodiscard]] const EdgeTrace* contradicting_trace(double pair_yaw, double& yaw) const;
+  // Whether a plane's trace (along the rear edge) disagrees with a pair's heading.
+  [[nodiscard]] bool pair_contradicts_a_trace(double pair_yaw) const;
 
   TruckBedFilterConfig config_;
   BedVector x_ = BedVector::Zero();

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "geometry/pose2.hpp"
 #include "perception/face_bound.hpp"
 #include "perception/face_runs.hpp"
 
@@ -67,45 +68,45 @@ PalletDetection PalletDetector::detect_in(const PointSet& points, const Voi& voi
     d.voi_points = in_voi.size;
     return d;
   }
-  if (config_.estimator == FaceEstimator::kHough) {
-    PalletDetection d = detect_hough(in_voi, voi, angle_increment_rad);
-    d.voi_points = in_voi.size;
-    return d;
-  }
-  PalletDetection d = detect_edgefind(in_voi, voi, angle_increment_rad);
-  // A face seen 40 deg or more off its normal is outside EDGEFIND's sweep, and on a stringer
-  // pallet the stringers' sides (long, dense lines through the slots) win the orientation
-  // consensus over the few returns of the column fronts. Sweeps centred either side of the
-  // bearing give the face its own chance; the classifier decides. Only when the first failed
-  // and no face normal is known: a detection found head-on is never second-guessed.
-  // Not after a refusal that is about what stands there rather than how it was seen: too few
-  // returns, or columns repeating like a fence's.
+  PalletDetection d = config_.estimator == FaceEstimator::kHough
+                          ? detect_hough(in_voi, voi, angle_increment_rad)
+                          : detect_edgefind(in_voi, voi, angle_increment_rad);
+  // Only when the head-on sweep failed for how the face was seen, not for what stands there (too
+  // few returns, columns repeating like a fence's), and no face normal is known.
   const bool refused_for_what_it_is =
       d.reason == kFewFacePoints || d.reason == kPeriodic || d.reason == kManySlots;
-  if (oblique_sweeps && !d.detected && !voi.has_normal && !refused_for_what_it_is &&
-      config_.oblique_offset_rad > 0.0) {
-    const double bearing = std::atan2(voi.y_m, voi.x_m);
-    for (const double side : {1.0, -1.0}) {
-      Voi oblique = voi;
-      oblique.has_normal = true;
-      oblique.normal_rad = bearing + side * config_.oblique_offset_rad;
-      oblique.normal_half_span_rad = config_.oblique_half_span_rad;
-      PalletDetection o = detect_edgefind(in_voi, oblique, angle_increment_rad);
-      // A face nearer head-on was the first attempt's to find: what it refused (a fence's
-      // periodic columns, say) is not taken from a sweep that started elsewhere. Beyond 65 deg a
-      // face is a few rays a column: the side of a stack, seen edge-on, passes for one.
-      const double off_sight =
-          std::abs(std::remainder(o.yaw_rad - std::atan2(o.y_m, o.x_m), 2.0 * M_PI));
-      if (o.detected && off_sight >= config_.oblique_min_off_sight_rad &&
-          off_sight <= config_.oblique_max_off_sight_rad) {
-        o.oblique = true;
-        d = o;
-        break;
-      }
-    }
+  if (oblique_sweeps && config_.estimator == FaceEstimator::kEdgeFind && !d.detected &&
+      !voi.has_normal && !refused_for_what_it_is && config_.oblique_offset_rad > 0.0) {
+    detect_oblique(in_voi, voi, angle_increment_rad, d);
   }
   d.voi_points = in_voi.size;
   return d;
+}
+
+// A face seen 40 deg or more off its normal is outside EDGEFIND's sweep, and on a stringer pallet
+// the stringers' sides (long, dense lines through the slots) win the orientation consensus over
+// the few returns of the column fronts. Sweeps centred either side of the bearing give the face
+// its own chance; the classifier decides. What they find counts only 30-65 deg off the line of
+// sight: nearer head-on it was the first sweep's to find (what that refused is not taken from a
+// sweep started elsewhere), and beyond 65 deg a face is a few rays a column (the side of a stack
+// seen edge-on passes for one).
+void PalletDetector::detect_oblique(const PointSet& voi_points, const Voi& voi, double increment,
+                                    PalletDetection& d) {
+  const double bearing = std::atan2(voi.y_m, voi.x_m);
+  for (const double side : {1.0, -1.0}) {
+    Voi oblique = voi;
+    oblique.has_normal = true;
+    oblique.normal_rad = bearing + side * config_.oblique_offset_rad;
+    oblique.normal_half_span_rad = config_.oblique_half_span_rad;
+    PalletDetection o = detect_edgefind(voi_points, oblique, increment);
+    const double off_sight = std::abs(geometry::wrap_angle(o.yaw_rad - std::atan2(o.y_m, o.x_m)));
+    if (o.detected && off_sight >= config_.oblique_min_off_sight_rad &&
+        off_sight <= config_.oblique_max_off_sight_rad) {
+      o.oblique = true;
+      d = o;
+      return;
+    }
+  }
 }
 
 bool PalletDetector::measure_slots(const Vec2& centre, const Vec2& along, double spacing,

@@ -134,6 +134,9 @@ class PalletDetector {
   PalletDetection detect_in(const PointSet& points, const Voi& voi, double angle_increment_rad,
                             bool oblique_sweeps);
   PalletDetection detect_edgefind(const PointSet& voi_points, const Voi& voi, double increment);
+  // The sweeps either side of the bearing after a failed head-on one; replaces `d` on a find.
+  void detect_oblique(const PointSet& voi_points, const Voi& voi, double increment,
+                      PalletDetection& d);
   PalletDetection detect_hough(const PointSet& voi_points, const Voi& voi, double increment);
   bool measure_slots(const Vec2& centre, const Vec2& along, double spacing, PalletFeatures& f,
                      const char*& reason);
