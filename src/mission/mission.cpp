@@ -160,6 +160,7 @@ const PalletDepth& Mission::depth_of(const char* type) const {
 
 double Mission::support_height() const {
   if (status_.directive.support == Support::kGround) return 0.0;
+  if (pallet_support_m_) return *pallet_support_m_;
   return bed_.initialised() ? bed_.height_m() : config_.bed_prior.nominal_height_m;
 }
 
@@ -325,6 +326,8 @@ MissionOutputs Mission::step(const MissionInputs& in) {
     want_yaw_ = false;
     approached_voi_ = false;
     rescanned_nearer_ = false;
+    swept_low_ = false;
+    pallet_support_m_.reset();
     path_owner_ = nullptr;
     steering_->reset(in.steer_rad);
     steer_cmd_ = in.steer_rad;
@@ -511,8 +514,9 @@ void Mission::step_scan(const MissionInputs& in, MissionOutputs& out) {
       break;
     case Phase::kMastToStart: {
       const double support = support_height();
+      const double lowest = swept_low_ ? std::min(support, c.lowest_bed_m) : support;
       sweep_from_m_ =
-          std::max(support - c.sweep_below_m + c.scan_plane_below_tine_top_m, c.tine_thickness_m);
+          std::max(lowest - c.sweep_below_m + c.scan_plane_below_tine_top_m, c.tine_thickness_m);
       sweep_to_m_ = support + c.sweep_above_m + c.scan_plane_below_tine_top_m;
       if (std::abs(mast_to(in, sweep_from_m_, out)) <= c.mast_tolerance_m) {
         batch_.clear();
@@ -528,6 +532,14 @@ void Mission::step_scan(const MissionInputs& in, MissionOutputs& out) {
       const perception::BatchResult r = batch_.evaluate();
       status_.batch_used = r.used;
       if (!r.detected) {
+        // On a bed: once more from the lowest bed (the estimate may be the top of the load).
+        if (status_.directive.support == Support::kTruck && !swept_low_ &&
+            support_height() > c.lowest_bed_m + c.support_contradiction_m) {
+          swept_low_ = true;
+          status_.phase = Phase::kMastToStart;
+          phase_since_s_ = in.now_s;
+          return;
+        }
         // Far away a face gives few returns (a 35 mm stringer one ray at 8 m): once more, nearer.
         const geometry::Point2 voi = status_.directive.voi;
         const double distance = std::hypot(voi.x_m - in.vehicle.x_m, voi.y_m - in.vehicle.y_m);
@@ -574,6 +586,10 @@ void Mission::step_scan(const MissionInputs& in, MissionOutputs& out) {
       pallet_.initialise(m, p);
       last_pallet_seen_s_ = in.now_s;
       const PalletDepth& d = depth_of(r.mean.classification.type);
+      if (status_.directive.support == Support::kTruck &&
+          r.slot_top_m - d.deck_bottom_m < support_height() - c.support_contradiction_m) {
+        pallet_support_m_ = r.slot_top_m - d.deck_bottom_m;
+      }
       status_.pallet_type = d.type;
       pallet_depth_m_ = d.depth_m;
       deck_bottom_m_ = d.deck_bottom_m;
@@ -607,7 +623,14 @@ void Mission::step_approach(const MissionInputs& in, MissionOutputs& out) {
     return;
   }
   out.setpoint.mode = control::JogMode::kApproach;
-  if (status_.phase != Phase::kToVoi) (void)mast_to(in, tine_target_m_, out);
+  const bool tines_set = status_.phase == Phase::kToVoi ||
+                         std::abs(mast_to(in, tine_target_m_, out)) <= c.mast_drive_tolerance_m;
+  if (!tines_set && (status_.phase == Phase::kManoeuvre || status_.phase == Phase::kLaw)) {
+    // Standing while the tines get there; the pallet, out of the scan plane meanwhile, is not lost.
+    stand(out);
+    last_pallet_seen_s_ = in.now_s;
+    return;
+  }
   switch (status_.phase) {
     case Phase::kToVoi:
       if (to_voi(in, to_voi_stop_m_, out)) enter(State::kScan, in.now_s, Phase::kWaitStill);

@@ -11,6 +11,7 @@
 #include <array>
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <span>
 
 #include "control/approach_planner.hpp"
@@ -124,8 +125,19 @@ struct MissionConfig {
   double sweep_below_m = 0.03;
   double sweep_above_m = 0.20;
   double sweep_speed_mps = 0.08;  // 2 scans per centimetre at 40 Hz
+  // A pick-up from a bed whose sweep finds no pallet sweeps again from the lowest bed expected:
+  // the vertical LIDARs cannot tell a pallet and load standing flush with the edge from a taller
+  // bed (the band behind the edge holds both), so the bed estimate may be the top of the load.
+  double lowest_bed_m = 0.9;
+  // The pallet found sitting this much lower than the bed estimate: its slot band gives the
+  // support for lifting it (the bed estimate was something standing on the bed).
+  double support_contradiction_m = 0.08;
 
   double mast_tolerance_m = 0.004;
+  // The approach drives only with the tines this near their slot height: the supervisor holds the
+  // mast while the truck moves, and a scan plane left high sees the load, not the slots (after a
+  // sweep from the lowest bed the mast ends far above them).
+  double mast_drive_tolerance_m = 0.01;
   double mast_gain_per_s = 3.0;  // lift speed per metre of height error
   double max_lift_mps = 0.3;
   double voi_scan_range_m = 7.0;   // a VOI farther than this: drive nearer before scanning
@@ -391,6 +403,9 @@ class Mission {
   control::ReferenceLine voi_line_{};
   bool approached_voi_ = false;    // drove nearer the VOI once already
   bool rescanned_nearer_ = false;  // the scan found nothing and was repeated nearer
+  bool swept_low_ = false;         // ... or was repeated from the lowest bed
+  // The pick-up's support as the pallet's slot band tells it, when that contradicts the bed filter.
+  std::optional<double> pallet_support_m_;
   double to_voi_stop_m_ = 5.0;
   bool want_yaw_ = false;  // the scan looks for a face of this orientation
   double want_yaw_rad_ = 0.0;

@@ -411,6 +411,54 @@ TEST(Mission, TruckScanWithoutABedFailsWithTruckBedNotDetected) {
   expect_times_out(rig, State::kScan, 1.0, "truck bed not detected");
 }
 
+// The vertical LIDARs see a bed 1.6 m high: the top of a pallet and load standing flush with the
+// edge of a 1.0 m bed looks like that. The sweep over 1.6 m finds nothing; the second, from the
+// lowest bed (0.9 m), finds the pallet, and its slot band, not the bed estimate, sets the tines.
+// Where the bed estimate is right, one sweep over it and no lower.
+TEST(Mission, ABedPickupSweepsFromTheLowestBedWhenTheBedEstimateIsTheTopOfTheLoad) {
+  const auto bed_at = [](double height_m) {
+    estimation::BedMeasurement m;
+    m.left = {4.95, 0.45};
+    m.right = {4.95, -0.45};
+    m.height_m = height_m;
+    m.range_m = 3.0;
+    return std::vector<estimation::BedMeasurement>{m};
+  };
+  for (const double bed_seen_m : {1.6, 1.0}) {
+    SCOPED_TRACE(bed_seen_m);
+    Rig rig;
+    rig.beds = bed_at(bed_seen_m);
+    rig.slot_low_m = 1.0 + 0.022;  // the pallet stands on a 1.0 m bed
+    rig.slot_high_m = 1.0 + 0.100;
+    ASSERT_TRUE(rig.mission().start(truck_pickup(), rig.now_s()));
+    double lowest_in_sweep = 10.0;
+    ASSERT_TRUE(rig.run_until(
+        [&](const Rig& r) {
+          if (r.status().phase == Phase::kSweep) {
+            lowest_in_sweep = std::min(lowest_in_sweep, r.truck().mast_height_m);
+          }
+          return r.state() != State::kScan;
+        },
+        90.0));
+    ASSERT_EQ(rig.state(), State::kApproach)
+        << rig.status().failure << " in " << to_string(rig.status().failed_in);
+    EXPECT_NEAR(rig.status().bed_height_m, bed_seen_m, 0.01);  // the bed filter's view is kept
+    const MissionConfig& c = rig.mission().config();
+    const double lowest_start = (bed_seen_m > 1.5 ? c.lowest_bed_m : bed_seen_m) - c.sweep_below_m +
+                                c.scan_plane_below_tine_top_m;
+    EXPECT_NEAR(lowest_in_sweep, lowest_start, 0.01);
+    // The tine top at the slot band's middle, 25 mm above the scan plane.
+    EXPECT_NEAR(rig.status().tine_target_m, 1.0 + 0.5 * (0.022 + 0.100) + 0.025, 0.005);
+    // The band relative to the support: 0.122 m deck (epal-long) over the slot top it measured.
+    const double support = bed_seen_m > 1.5 ? 1.1 - 0.122 : 1.0;
+    EXPECT_NEAR(rig.status().batch_slot_top_m, 1.1 - support, 0.005);
+    // It drives off only with the tines at their height (the mast does not move while driving).
+    ASSERT_TRUE(rig.run_until([](const Rig& r) { return r.truck().speed_mps > 0.05; }, 10.0));
+    EXPECT_EQ(rig.state(), State::kApproach);
+    EXPECT_NEAR(rig.truck().mast_height_m, rig.status().tine_target_m, c.mast_drive_tolerance_m);
+  }
+}
+
 TEST(Mission, ApproachWithoutAPlanFailsWithPlannerDidNotAnswer) {
   MissionConfig c;
   c.plan_timeout_s = 0.5;
