@@ -3,11 +3,104 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <optional>
 
 namespace forklift::perception {
 
 double edge_bracket_height(double sensor_h_m, double face_m, double low_rad, double high_rad) {
   return sensor_h_m + 0.5 * face_m * (std::tan(low_rad) + std::tan(high_rad));
+}
+
+namespace {
+
+// The forward distance of ray i's return in the vertical plane, or nothing (no return).
+std::optional<double> ray_forward(const hokuyo::Scan& scan, const VerticalLidarMount& mount,
+                                  std::ptrdiff_t i) {
+  if (i < 0 ||
+      static_cast<std::size_t>(i) >= std::min<std::size_t>(scan.count, hokuyo::kMaxSteps)) {
+    return std::nullopt;
+  }
+  const auto u = static_cast<std::size_t>(i);
+  const double r = scan.ranges_m[u];
+  if (!scan.valid(u) || r < scan.range_min_m || (scan.range_max_m > 0.0 && r > scan.range_max_m)) {
+    return std::nullopt;
+  }
+  const double up = mount.angle_up ? 1.0 : -1.0;
+  return r * std::cos(mount.pitch_rad + up * scan.angle_of(u));
+}
+
+// The scan step one ray higher.
+std::ptrdiff_t step_up(const hokuyo::Scan& scan, const VerticalLidarMount& mount) {
+  return (mount.angle_up ? 1.0 : -1.0) * scan.angle_increment_rad > 0.0 ? 1 : -1;
+}
+
+// Whether the rays above face ray `top` go over the edge of a face at forward distance `face_m`.
+// A ray with no return, or with a return beyond the face that the ray after it confirms (same
+// surface), went cleanly over the edge: 1. A lone return between the face and what lies behind it
+// may be a mixed pixel whose beam straddled the edge: it belongs to neither side, so the bracket
+// reaches up to the ray after it: 2. Something nearer than the face above it: 0 (no edge there).
+int rays_over_edge(const hokuyo::Scan& scan, const VerticalLidarMount& mount, std::size_t top,
+                   double face_m, double tolerance_m) {
+  if (top >= std::min<std::size_t>(scan.count, hokuyo::kMaxSteps)) return 0;
+  const std::ptrdiff_t step = step_up(scan, mount);
+  const std::ptrdiff_t above = static_cast<std::ptrdiff_t>(top) + step;
+  const auto f1 = ray_forward(scan, mount, above);
+  if (!f1) return 1;
+  if (*f1 < face_m - tolerance_m) return 0;  // blocked by something nearer than the face
+  const auto f2 = ray_forward(scan, mount, above + step);
+  if (f2 && std::abs(*f2 - *f1) <= 1.5 * tolerance_m) return 1;
+  if (f2 && *f2 < face_m - tolerance_m) return 0;
+  return 2;
+}
+
+}  // namespace
+
+std::optional<FaceTop> face_top_at_edge(const hokuyo::Scan& scan, const VerticalLidarMount& mount,
+                                        double edge_m, double min_forward_m, double tolerance_m,
+                                        std::vector<double>& scratch) {
+  const std::size_t count = std::min<std::size_t>(scan.count, hokuyo::kMaxSteps);
+  if (count == 0) return std::nullopt;
+  const std::ptrdiff_t step = step_up(scan, mount);
+  const std::ptrdiff_t first = step > 0 ? 0 : static_cast<std::ptrdiff_t>(count) - 1;
+  const std::ptrdiff_t end = step > 0 ? static_cast<std::ptrdiff_t>(count) : -1;
+  std::size_t len = 0;  // the current run: its rays' distances in scratch[0, len)
+  double ref = 0.0;     // the run's first distance
+  std::ptrdiff_t last = 0;
+  const auto close_run = [&]() -> std::optional<FaceTop> {
+    if (len < 2) return std::nullopt;
+    const auto mid = scratch.begin() + static_cast<std::ptrdiff_t>(len / 2);
+    std::nth_element(scratch.begin(), mid, scratch.begin() + static_cast<std::ptrdiff_t>(len));
+    const double median = *mid;
+    if (std::abs(median - edge_m) > tolerance_m) return std::nullopt;
+    const int over =
+        rays_over_edge(scan, mount, static_cast<std::size_t>(last), median, tolerance_m);
+    if (over == 0) return std::nullopt;
+    return FaceTop{static_cast<std::size_t>(last), median, over};
+  };
+  std::optional<FaceTop> highest;
+  for (std::ptrdiff_t i = first; i != end; i += step) {
+    const auto f = ray_forward(scan, mount, i);
+    const bool usable = f && *f >= min_forward_m;
+    if (len > 0 && usable && std::abs(*f - ref) <= tolerance_m) {
+      scratch[len++] = *f;
+      last = i;
+      continue;
+    }
+    if (len > 0) {
+      // One stray ray inside a face (noise, a dropout) when the ray after it is back on the face.
+      const auto next = ray_forward(scan, mount, i + step);
+      if (i == last + step && next && std::abs(*next - ref) <= tolerance_m) continue;
+      if (auto top = close_run()) highest = top;
+      len = 0;
+    }
+    if (usable) {
+      ref = *f;
+      scratch[len++] = *f;
+      last = i;
+    }
+  }
+  if (auto top = close_run()) highest = top;
+  return highest;
 }
 
 TruckDetector::TruckDetector(TruckDetectorConfig config)
@@ -87,11 +180,9 @@ TruckSide TruckDetector::detect_side(const hokuyo::Scan& scan, const VerticalLid
     }
     if (below_edge) {
       // The edge bracket (the sensor is below the edge, so every ray over it goes to what stands
-      // behind the edge, or to nothing). The highest ray on the face near the top (within
-      // face_tolerance_m of the face distance) is under the edge; the next ray up that went over it
-      // is above.
+      // behind the edge, or to nothing): the highest ray on the face near the band's top (within
+      // face_tolerance_m of the face distance), and the next ray up that went over it.
       const double up = mount.angle_up ? 1.0 : -1.0;  // elevation = pitch + up * angle
-      const double step_up = up * scan.angle_increment_rad > 0.0 ? 1.0 : -1.0;
       double best_elev = -std::numeric_limits<double>::infinity();
       std::size_t best = count;
       for (std::size_t j = 0; j < n; ++j) {
@@ -103,39 +194,20 @@ TruckSide TruckDetector::detect_side(const hokuyo::Scan& scan, const VerticalLid
         best_elev = elev;
         best = above_step_[j];
       }
-      // The rays above it. A ray with no return, or with a return beyond the face that the ray
-      // after it confirms (same surface), went cleanly over the edge. A lone return between the
-      // face and what lies behind it may be a mixed pixel whose beam straddled the edge: it
-      // belongs to neither side, so the bracket reaches up to the ray after it.
-      const auto ray_fwd = [&](std::ptrdiff_t j, double& fwd) {  // false: no return
-        if (j < 0 || static_cast<std::size_t>(j) >= count) return false;
-        const auto u = static_cast<std::size_t>(j);
-        const double r = scan.ranges_m[u];
-        if (!scan.valid(u) || r < scan.range_min_m ||
-            (scan.range_max_m > 0.0 && r > scan.range_max_m)) {
-          return false;
-        }
-        fwd = r * std::cos(mount.pitch_rad + up * scan.angle_of(u));
-        return true;
-      };
-      const auto step = static_cast<std::ptrdiff_t>(step_up);
-      const auto above = static_cast<std::ptrdiff_t>(best) + step;
-      bool over = best < count;
-      int rays_up = 1;  // the over ray: this many rays above the highest face ray
-      double f1 = 0.0, f2 = 0.0;
-      if (over && ray_fwd(above, f1)) {
-        if (f1 < dist - config_.face_tolerance_m) {
-          over = false;  // blocked by something nearer than the face
-        } else {
-          const bool confirmed =
-              ray_fwd(above + step, f2) && std::abs(f2 - f1) <= 1.5 * config_.face_tolerance_m;
-          if (!confirmed) {
-            rays_up = 2;
-            if (ray_fwd(above + step, f2) && f2 < dist - config_.face_tolerance_m) over = false;
-          }
+      int rays_up = rays_over_edge(scan, mount, best, dist, config_.face_tolerance_m);
+      if (rays_up == 0) {
+        // No edge near the band's top: that top may be a pallet and load standing on the bed a
+        // few centimetres behind the edge (in the band, but not at the edge's distance). The
+        // bed's own face top then (face_top_at_edge).
+        if (const auto face = face_top_at_edge(scan, mount, *d, config_.min_forward_m,
+                                               config_.face_tolerance_m, face_x_)) {
+          best = face->step;
+          best_elev = mount.pitch_rad + up * scan.angle_of(best);
+          dist = face->distance_m;
+          rays_up = face->rays_over;
         }
       }
-      if (over) {
+      if (rays_up > 0) {
         const double high = best_elev + rays_up * std::abs(scan.angle_increment_rad);
         h = edge_bracket_height(sensor_h, dist, best_elev, high);
         side.bracketed = true;

@@ -78,6 +78,28 @@ struct TruckSide {
 // edge) high_rad. The edge lies between the two rays' heights at the face; returns the midpoint.
 double edge_bracket_height(double sensor_h_m, double face_m, double low_rad, double high_rad);
 
+// The top of a vertical face in a vertical scan: its highest ray (scan step), the face's forward
+// distance (median of its rays) and how many rays up the first one over the edge is (1, or 2 past
+// a mixed pixel).
+struct FaceTop {
+  std::size_t step = 0;
+  double distance_m = 0.0;
+  int rays_over = 1;
+};
+
+// The bed's edge in a vertical scan from below it: the rays in elevation order grouped in runs of
+// consecutive rays within tolerance_m of the run's first forward distance (one stray ray inside a
+// run is passed over when the ray after it is back on the face); the highest run of two or more
+// rays whose median lies within tolerance_m of edge_m (DISTFIND's distance) and whose next rays go
+// over it. A pallet and its load standing on the bed a few centimetres behind the edge lie in the
+// band [d, d + epsilon] and their top is the band's top, but they are not at the edge's distance;
+// a bumper under the bed is, but the bed's face is above it. A run that the rays above are
+// blocked from going over is not an edge. `scratch` holds at least the scan's count. Nothing when
+// no run qualifies.
+std::optional<FaceTop> face_top_at_edge(const hokuyo::Scan& scan, const VerticalLidarMount& mount,
+                                        double edge_m, double min_forward_m, double tolerance_m,
+                                        std::vector<double>& scratch);
+
 struct TruckDetection {
   bool detected = false;
   const char* reason = "";

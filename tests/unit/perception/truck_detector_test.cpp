@@ -127,6 +127,79 @@ TEST(TruckDetector, BracketHeightErrorIsWithinHalfASpacing) {
   }
 }
 
+// A pallet and its load standing on the bed a few centimetres behind the edge lie in the band
+// [d, d + epsilon]: the band's top is the top of the load, 1.3 m above the bed, and no face ray
+// at the edge's distance is near it. The bed's own face top (face_top_at_edge) is the edge, with a
+// bumper flush with the edge under the bed (a face at the same distance, lower) not taken for it.
+TEST(TruckDetector, APalletAndLoadStandingBehindTheEdgeAreNotTheBed) {
+  const double z_s = 1.0, h = 1.25;
+  for (const double x0 : {3.0, 5.5}) {
+    for (const double gap : {0.06, 0.08, 0.15}) {
+      for (const bool noisy : {false, true}) {
+        SCOPED_TRACE(::testing::Message() << "x0=" << x0 << " gap=" << gap << " noisy=" << noisy);
+        std::mt19937_64 rng(11);
+        testing::Scene scene;
+        scene.add_wall({0.3, -z_s}, {40.0, -z_s});
+        scene.add_box({x0 + 3.5, h - 0.08 - z_s}, 0.0, 3.5, 0.08);      // deck
+        scene.add_box({x0 + 0.05, h - 0.165 - z_s}, 0.0, 0.05, 0.085);  // sill under its edge
+        scene.add_box({x0 + 0.05, h - 0.45 - z_s}, 0.0, 0.05, 0.06);    // bumper, flush
+        // A block's column of the pallet (0.144 m) and the load on it, 1.2 m high.
+        scene.add_box({x0 + gap + 0.6, h + 0.672 - z_s}, 0.0, 0.6, 0.672);
+        const testing::NoiseModel noise =
+            noisy ? testing::NoiseModel{} : testing::NoiseModel{0.0, 0.0, false};
+        const auto scan = testing::render(scene, noise, rng);
+        TruckDetector det(config_at(z_s));
+        TruckSide side;
+        std::uint64_t before = 0, after = 0;
+        {
+          core::alloc_counter::ScopedCounting counting;
+          before = core::alloc_counter::thread_count();
+          side = det.detect_side(*scan, det.config().left);
+          after = core::alloc_counter::thread_count();
+        }
+        EXPECT_EQ(after, before);  // the fallback allocates nothing either
+        ASSERT_TRUE(side.ok) << side.reason;
+        EXPECT_TRUE(side.bracketed);
+        // Within half a ray spacing at the face (and the noise's pull on the face distance).
+        const double spacing = x0 * 0.25 * kDeg;
+        EXPECT_NEAR(side.height_m, h, 0.5 * spacing + (noisy ? 0.01 : 1e-3));
+        EXPECT_NEAR(side.distance_m, x0, noisy ? 0.01 : 1e-3);
+      }
+    }
+  }
+}
+
+// With nothing behind the edge it is the bed's top as before, the face top found near the band's
+// top; face_top_at_edge on the same scan agrees with it.
+TEST(TruckDetector, FaceTopAtTheEdgeKnownAnswers) {
+  std::mt19937_64 rng(12);
+  const double z_s = 1.0, x0 = 4.0, h = 1.3;
+  testing::Scene scene;
+  scene.add_wall({0.3, -z_s}, {40.0, -z_s});
+  scene.add_box({x0 + 3.5, h - 0.08 - z_s}, 0.0, 3.5, 0.08);    // deck
+  scene.add_box({x0 + 0.05, h - 0.45 - z_s}, 0.0, 0.05, 0.06);  // bumper, flush
+  const auto scan = testing::render(scene, {0.0, 0.0, false}, rng);
+  const VerticalLidarMount mount{0.0, 0.45, z_s, 0.0, true};
+  std::vector<double> scratch(hokuyo::kMaxSteps);
+  const auto top = face_top_at_edge(*scan, mount, x0, 0.2, 0.03, scratch);
+  ASSERT_TRUE(top.has_value());
+  // The highest ray on the deck's face: under the bed top, the next one above it.
+  const double below = z_s + x0 * std::tan(scan->angle_of(top->step));
+  const double above = z_s + x0 * std::tan(scan->angle_of(top->step + 1));
+  EXPECT_LT(below, h);
+  EXPECT_GT(above, h);
+  EXPECT_NEAR(top->distance_m, x0, 1e-3);
+  EXPECT_EQ(top->rays_over, 1);
+  // Nothing at that distance: no face top.
+  EXPECT_FALSE(face_top_at_edge(*scan, mount, x0 + 1.0, 0.2, 0.03, scratch).has_value());
+  TruckDetector det(config_at(z_s));
+  const TruckSide side = det.detect_side(*scan, mount);
+  ASSERT_TRUE(side.bracketed);
+  EXPECT_NEAR(
+      side.height_m,
+      edge_bracket_height(z_s, x0, scan->angle_of(top->step), scan->angle_of(top->step + 1)), 1e-6);
+}
+
 // A lone return between the face and the surface behind it, just above the highest face ray, may
 // be a mixed pixel whose beam straddled the edge: the bracket then reaches to the ray after it.
 TEST(TruckDetector, MixedPixelAtTheEdgeWidensTheBracket) {
