@@ -35,6 +35,8 @@ add_subdirectory(drivers)
 add_subdirectory(src)
 add_subdirectory(tools)
 
+include(cmake/packaging.cmake)
+
 if(FORKLIFT_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)

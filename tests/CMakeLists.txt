@@ -25,3 +25,16 @@ endif()
 add_test(NAME systemd_unit_verify
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/systemd_verify.sh ${PROJECT_SOURCE_DIR} $<TARGET_FILE:forkliftd>)
 set_tests_properties(systemd_unit_verify PROPERTIES LABELS "systemd")
+
+# The Debian package: built with cpack from this tree, its contents, Depends and maintainer
+# scripts checked, lintian clean, the packaged daemon run on the packaged sim.toml.
+if(CMAKE_CROSSCOMPILING AND CMAKE_SYSTEM_PROCESSOR STREQUAL "aarch64")
+  set(FORKLIFT_DEB_ARCH arm64)
+else()
+  execute_process(COMMAND dpkg --print-architecture OUTPUT_VARIABLE FORKLIFT_DEB_ARCH
+                  OUTPUT_STRIP_TRAILING_WHITESPACE)
+endif()
+add_test(NAME debian_package
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/packaging/check_deb.sh ${PROJECT_BINARY_DIR}
+                 ${PROJECT_VERSION} ${FORKLIFT_DEB_ARCH})
+set_tests_properties(debian_package PROPERTIES LABELS "package" TIMEOUT 300)

@@ -30,6 +30,8 @@ packages=(
   gcovr
   # systemd unit verification
   systemd
+  # the Debian package: dpkg-shlibdeps for its Depends, lintian to check it
+  dpkg-dev lintian
 )
 
 if ((cross_arm64)); then
