@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Checks systemd/forkliftd.service with systemd-analyze (no running systemd needed): the unit
-# verifies cleanly, and its exposure score stays at or below the bound documented in README.md.
+# verifies cleanly, and its exposure score stays at or below 2.0 (issue 12; docs/operations.md
+# says why each setting left open is open).
 # Usage: systemd_verify.sh SOURCE_DIR FORKLIFTD_BINARY
 set -euo pipefail
 src=$1
@@ -20,4 +21,4 @@ score=$(systemd-analyze security --offline=yes "$work/forkliftd.service" 2>/dev/
         | sed -n 's/.*Overall exposure level for .*: \([0-9.]*\).*/\1/p')
 echo "exposure score: $score"
 [[ -n $score ]] || { echo "no exposure score"; exit 1; }
-awk -v s="$score" 'BEGIN { exit !(s <= 3.0) }' || { echo "exposure $score > 3.0"; exit 1; }
+awk -v s="$score" 'BEGIN { exit !(s <= 2.0) }' || { echo "exposure $score > 2.0"; exit 1; }
