@@ -65,6 +65,12 @@ struct Scan {
   [[nodiscard]] bool valid(std::size_t i) const {
     return codes[i] == RangeCode::kValid && std::isfinite(ranges_m[i]);
   }
+  // A valid return inside the sensor's range limits (range_max_m 0: no upper limit).
+  [[nodiscard]] bool in_range(std::size_t i) const {
+    if (!valid(i)) return false;
+    const double r = ranges_m[i];
+    return r >= range_min_m && (range_max_m <= 0.0 || r <= range_max_m);
+  }
 };
 
 }  // namespace forklift::hokuyo

@@ -586,9 +586,10 @@ void Mission::step_scan(const MissionInputs& in, MissionOutputs& out) {
       pallet_.initialise(m, p);
       last_pallet_seen_s_ = in.now_s;
       const PalletDepth& d = depth_of(r.mean.classification.type);
+      const double under_pallet_m = r.slot_top_m - d.deck_bottom_m;  // what its slot band says
       if (status_.directive.support == Support::kTruck &&
-          r.slot_top_m - d.deck_bottom_m < support_height() - c.support_contradiction_m) {
-        pallet_support_m_ = r.slot_top_m - d.deck_bottom_m;
+          under_pallet_m < support_height() - c.support_contradiction_m) {
+        pallet_support_m_ = under_pallet_m;
       }
       status_.pallet_type = d.type;
       pallet_depth_m_ = d.depth_m;

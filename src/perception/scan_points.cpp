@@ -21,10 +21,8 @@ PointSet ScanConverter::convert(const hokuyo::Scan& scan) {
   }
   std::size_t k = 0;
   for (std::size_t i = 0; i < n; ++i) {
-    if (!scan.valid(i)) continue;
-    const double r = scan.ranges_m[i];
-    if (r < scan.range_min_m || (scan.range_max_m > 0.0 && r > scan.range_max_m)) continue;
-    points_[k] = rays_[i] * r;
+    if (!scan.in_range(i)) continue;
+    points_[k] = rays_[i] * static_cast<double>(scan.ranges_m[i]);
     steps_[k] = static_cast<std::uint16_t>(i);
     ++k;
   }

@@ -13,6 +13,11 @@ double edge_bracket_height(double sensor_h_m, double face_m, double low_rad, dou
 
 namespace {
 
+// Ray i's elevation above the horizontal, in the vertical plane.
+double elevation(const hokuyo::Scan& scan, const VerticalLidarMount& mount, std::size_t i) {
+  return mount.pitch_rad + (mount.angle_up ? scan.angle_of(i) : -scan.angle_of(i));
+}
+
 // The forward distance of ray i's return in the vertical plane, or nothing (no return).
 std::optional<double> ray_forward(const hokuyo::Scan& scan, const VerticalLidarMount& mount,
                                   std::ptrdiff_t i) {
@@ -21,12 +26,8 @@ std::optional<double> ray_forward(const hokuyo::Scan& scan, const VerticalLidarM
     return std::nullopt;
   }
   const auto u = static_cast<std::size_t>(i);
-  const double r = scan.ranges_m[u];
-  if (!scan.valid(u) || r < scan.range_min_m || (scan.range_max_m > 0.0 && r > scan.range_max_m)) {
-    return std::nullopt;
-  }
-  const double up = mount.angle_up ? 1.0 : -1.0;
-  return r * std::cos(mount.pitch_rad + up * scan.angle_of(u));
+  if (!scan.in_range(u)) return std::nullopt;
+  return scan.ranges_m[u] * std::cos(elevation(scan, mount, u));
 }
 
 // The scan step one ray higher.
@@ -118,10 +119,9 @@ TruckSide TruckDetector::detect_side(const hokuyo::Scan& scan, const VerticalLid
   const double ground = config_.ground_z_m + config_.ground_margin_m;
   const std::size_t count = std::min<std::size_t>(scan.count, hokuyo::kMaxSteps);
   for (std::size_t i = 0; i < count; ++i) {
-    if (!scan.valid(i)) continue;
+    if (!scan.in_range(i)) continue;
     const double r = scan.ranges_m[i];
-    if (r < scan.range_min_m || (scan.range_max_m > 0.0 && r > scan.range_max_m)) continue;
-    const double elev = mount.pitch_rad + (mount.angle_up ? scan.angle_of(i) : -scan.angle_of(i));
+    const double elev = elevation(scan, mount, i);
     const double fwd = r * std::cos(elev);
     const double z = mount.z_m + r * std::sin(elev);
     if (fwd < config_.min_forward_m || z <= ground) continue;
@@ -182,14 +182,13 @@ TruckSide TruckDetector::detect_side(const hokuyo::Scan& scan, const VerticalLid
       // The edge bracket (the sensor is below the edge, so every ray over it goes to what stands
       // behind the edge, or to nothing): the highest ray on the face near the band's top (within
       // face_tolerance_m of the face distance), and the next ray up that went over it.
-      const double up = mount.angle_up ? 1.0 : -1.0;  // elevation = pitch + up * angle
       double best_elev = -std::numeric_limits<double>::infinity();
       std::size_t best = count;
       for (std::size_t j = 0; j < n; ++j) {
         const Vec2& p = above_[j];
         if (std::abs(p.x() - dist) > config_.face_tolerance_m) continue;
         if (p.y() < h - 0.3 || p.y() > h + 0.15) continue;
-        const double elev = mount.pitch_rad + up * scan.angle_of(above_step_[j]);
+        const double elev = elevation(scan, mount, above_step_[j]);
         if (elev <= best_elev) continue;
         best_elev = elev;
         best = above_step_[j];
@@ -202,7 +201,7 @@ TruckSide TruckDetector::detect_side(const hokuyo::Scan& scan, const VerticalLid
         if (const auto face = face_top_at_edge(scan, mount, *d, config_.min_forward_m,
                                                config_.face_tolerance_m, face_x_)) {
           best = face->step;
-          best_elev = mount.pitch_rad + up * scan.angle_of(best);
+          best_elev = elevation(scan, mount, best);
           dist = face->distance_m;
           rays_up = face->rays_over;
         }
