@@ -374,7 +374,11 @@ nlohmann::json send_request(const std::string& path, const nlohmann::json& reque
   } closer{fd};
   const sockaddr_un addr = unix_address(path);
   if (::connect(fd, reinterpret_cast<const sockaddr*>(&addr), sizeof(addr)) != 0) {
-    throw sys_error("cannot reach forkliftd at " + path);
+    const bool refused = errno == EACCES;
+    auto error = sys_error("cannot reach forkliftd at " + path);
+    if (!refused) throw error;
+    throw std::runtime_error(std::string(error.what()) +
+                             " (the packaged service lets members of group forkliftd in)");
   }
   if (!write_all(fd, request.dump() + "\n")) throw sys_error("sending to " + path);
   std::string reply;
@@ -402,9 +406,12 @@ std::string default_socket_path(SocketSide side, const std::string& service_dir)
     return env;
   }
   const std::string service_socket = service_dir + "/forkliftd.sock";
+  // A client takes the service's socket also when the directory hides it from this user
+  // (EACCES): connecting then says "Permission denied", which is the truth, where falling back
+  // to a private path said "No such file or directory".
   const bool in_service_dir = side == SocketSide::kServer
                                   ? ::access(service_dir.c_str(), W_OK) == 0
-                                  : ::access(service_socket.c_str(), F_OK) == 0;
+                                  : ::access(service_socket.c_str(), F_OK) == 0 || errno == EACCES;
   if (in_service_dir) return service_socket;
   if (const char* xdg = std::getenv("XDG_RUNTIME_DIR"); xdg != nullptr && *xdg != '\0') {
     return std::string(xdg) + "/forkliftd.sock";

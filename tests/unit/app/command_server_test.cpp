@@ -16,6 +16,7 @@
 #include <chrono>
 #include <cstdlib>
 #include <fstream>
+#include <functional>
 #include <thread>
 #include <vector>
 
@@ -508,6 +509,42 @@ class PeerCredentials : public ::testing::Test {
     return text;
   }
 
+  // As user `name`: the text `body` returns, run in a child after dropping to that user. The
+  // child allocates, so only for tests whose process has no other threads (no server running).
+  std::string as_user_run(const char* name, const std::function<std::string()>& body) const {
+    const passwd* pw = ::getpwnam((name + tag_).c_str());
+    if (pw == nullptr) return "no such user";
+    const uid_t uid = pw->pw_uid;
+    const gid_t primary = pw->pw_gid;
+    std::vector<gid_t> groups(32);
+    int n = static_cast<int>(groups.size());
+    ::getgrouplist(pw->pw_name, primary, groups.data(), &n);
+    groups.resize(static_cast<std::size_t>(std::max(n, 0)));
+    int out[2];
+    if (::pipe(out) != 0) return "pipe failed";
+    const pid_t child = ::fork();
+    if (child == 0) {
+      ::close(out[0]);
+      if (::setgroups(groups.size(), groups.data()) != 0 || ::setgid(primary) != 0 ||
+          ::setuid(uid) != 0) {
+        ::_exit(3);
+      }
+      const std::string text = body();
+      (void)!::write(out[1], text.data(), text.size());
+      ::_exit(0);
+    }
+    ::close(out[1]);
+    std::string text;
+    char buf[4096];
+    ssize_t got;
+    while ((got = ::read(out[0], buf, sizeof(buf))) > 0)
+      text.append(buf, static_cast<std::size_t>(got));
+    ::close(out[0]);
+    int status = 0;
+    ::waitpid(child, &status, 0);
+    return text;
+  }
+
   std::string tag_;
   bool created_ = false;
 };
@@ -635,6 +672,45 @@ TEST(CommandServer, DefaultPathFollowsTheEnvironment) {
             "/tmp/forkliftd-" + std::to_string(::getuid()) + "/forkliftd.sock");
   EXPECT_EQ(default_socket_path(SocketSide::kClient, absent),
             "/tmp/forkliftd-" + std::to_string(::getuid()) + "/forkliftd.sock");
+}
+
+// The packaged service's directory is 0750 and the group's: for anyone else the socket is
+// hidden, and forkliftctl used to fall back to a private path and say "No such file or
+// directory". It now names the service's socket and the reason.
+TEST_F(PeerCredentials, AServiceSocketHiddenByItsDirectoryIsRefusedNotMissing) {
+  const std::string dir = "/tmp/forklift-service-" + tag_;
+  ASSERT_EQ(::mkdir(dir.c_str(), 0750), 0);
+  ASSERT_EQ(::chown(dir.c_str(), 0, gid("flcn")), 0);
+  const std::string path = dir + "/forkliftd.sock";
+  // A listening socket without a server thread (the children below allocate).
+  const int fd = ::socket(AF_UNIX, SOCK_STREAM, 0);
+  sockaddr_un addr{};
+  addr.sun_family = AF_UNIX;
+  std::snprintf(addr.sun_path, sizeof(addr.sun_path), "%s", path.c_str());
+  ASSERT_EQ(::bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof(addr)), 0);
+  ASSERT_EQ(::chmod(path.c_str(), 0660), 0);
+  ASSERT_EQ(::chown(path.c_str(), 0, gid("flcn")), 0);
+  ASSERT_EQ(::listen(fd, 4), 0);
+  ::unsetenv("FORKLIFTD_SOCKET");
+  ::setenv("XDG_RUNTIME_DIR", "/run/user/4242", 1);
+  const auto try_status = [&] {
+    const std::string chosen = default_socket_path(SocketSide::kClient, dir);
+    try {
+      (void)send_request(chosen, {{"cmd", "status"}}, 0.2);
+      return chosen + " | answered";
+    } catch (const std::runtime_error& e) {
+      return chosen + " | " + e.what();
+    }
+  };
+  // A member of the directory's group reaches the socket (nothing answers: no server).
+  EXPECT_EQ(as_user_run("flop", try_status), path + " | no answer from forkliftd at " + path);
+  EXPECT_EQ(as_user_run("flout", try_status),
+            path + " | cannot reach forkliftd at " + path +
+                ": Permission denied (the packaged service lets members of group forkliftd in)");
+  ::unsetenv("XDG_RUNTIME_DIR");
+  ::close(fd);
+  ::unlink(path.c_str());
+  ::rmdir(dir.c_str());
 }
 
 }  // namespace
