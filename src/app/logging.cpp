@@ -1,13 +1,16 @@
 #include "app/logging.hpp"
 
 #include <spdlog/async.h>
+#include <spdlog/pattern_formatter.h>
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
+#include <systemd/sd-daemon.h>
 
 #include <chrono>
 #include <cstdlib>
 #include <mutex>
 #include <stdexcept>
+#include <string_view>
 
 namespace forklift::app {
 
@@ -31,7 +34,43 @@ spdlog::level::level_enum to_spdlog(core::LogLevel level) {
   return spdlog::level::info;
 }
 
+// "%*": the sd-daemon(3) priority prefix of the message's level.
+class JournalPriorityFlag final : public spdlog::custom_flag_formatter {
+ public:
+  void format(const spdlog::details::log_msg& msg, const std::tm& /*time*/,
+              spdlog::memory_buf_t& dest) override {
+    const std::string_view prefix = journal_prefix(msg.level);
+    dest.append(prefix.data(), prefix.data() + prefix.size());
+  }
+  [[nodiscard]] std::unique_ptr<custom_flag_formatter> clone() const override {
+    return std::make_unique<JournalPriorityFlag>();
+  }
+
+ private:
+  static std::string_view journal_prefix(spdlog::level::level_enum level) {
+    switch (level) {
+      case spdlog::level::critical:
+        return SD_CRIT;
+      case spdlog::level::err:
+        return SD_ERR;
+      case spdlog::level::warn:
+        return SD_WARNING;
+      case spdlog::level::info:
+        return SD_INFO;
+      default:
+        return SD_DEBUG;
+    }
+  }
+};
+
 }  // namespace
+
+std::unique_ptr<spdlog::formatter> make_log_formatter(bool under_journal) {
+  auto formatter = std::make_unique<spdlog::pattern_formatter>();
+  formatter->add_flag<JournalPriorityFlag>('*');
+  formatter->set_pattern(under_journal ? "%*%l %v" : "%Y-%m-%d %H:%M:%S.%e [%^%l%$] %v");
+  return formatter;
+}
 
 void init_logging(const std::string& level) {
   const auto parsed = spdlog::level::from_str(level);
@@ -46,8 +85,7 @@ void init_logging(const std::string& level) {
     spdlog::register_logger(logger);
     spdlog::set_default_logger(logger);
   }
-  const bool under_journal = std::getenv("JOURNAL_STREAM") != nullptr;
-  spdlog::set_pattern(under_journal ? "%l %v" : "%Y-%m-%d %H:%M:%S.%e [%^%l%$] %v");
+  spdlog::set_formatter(make_log_formatter(std::getenv("JOURNAL_STREAM") != nullptr));
   spdlog::set_level(parsed);
   spdlog::flush_on(spdlog::level::warn);
 }
