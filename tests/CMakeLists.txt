@@ -38,3 +38,12 @@ add_test(NAME debian_package
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/packaging/check_deb.sh ${PROJECT_BINARY_DIR}
                  ${PROJECT_VERSION} ${FORKLIFT_DEB_ARCH})
 set_tests_properties(debian_package PROPERTIES LABELS "package" TIMEOUT 300)
+# The package in a booted Debian 12 guest (mmdebstrap, qemu-system-x86_64): systemd's view of it.
+# Alone, because a starved guest (no KVM) misses its deadlines.
+if(FORKLIFT_DEB_ARCH STREQUAL "amd64")
+  add_test(NAME vm_boot_amd64
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/packaging/vm_boot.sh ${PROJECT_BINARY_DIR}
+                   ${PROJECT_VERSION})
+  set_tests_properties(vm_boot_amd64 PROPERTIES LABELS "vm" TIMEOUT 1200 RUN_SERIAL TRUE
+                                                SKIP_RETURN_CODE 77)
+endif()

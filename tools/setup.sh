@@ -32,6 +32,8 @@ packages=(
   systemd
   # the Debian package: dpkg-shlibdeps for its Depends, lintian to check it
   dpkg-dev lintian
+  # the package booted in a Debian 12 guest: its root made with mmdebstrap, an ext4 image, qemu
+  mmdebstrap e2fsprogs qemu-system-x86
 )
 
 if ((cross_arm64)); then
