@@ -10,6 +10,14 @@ endif()
 if(FORKLIFT_SANITIZE)
   target_compile_options(forklift_options INTERFACE -fsanitize=${FORKLIFT_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
   target_link_options(forklift_options INTERFACE -fsanitize=${FORKLIFT_SANITIZE})
+  # UBSan's vptr check (the dynamic type behind every polymorphic member access) doubled the
+  # code generation of each file holding CLI11 or nlohmann-json (44 s -> 21 s for one command
+  # file, with -g1): the ASan build was a quarter of CI. The code has one dynamic_cast and no
+  # static downcasts, and ASan still catches a call through a freed object.
+  if(FORKLIFT_SANITIZE MATCHES "undefined")
+    target_compile_options(forklift_options INTERFACE -fno-sanitize=vptr)
+    target_link_options(forklift_options INTERFACE -fno-sanitize=vptr)
+  endif()
   # GCC 12's -Wmaybe-uninitialized reports std::regex and std::function internals under the
   # sanitizers' instrumentation (false positives, GCC bug 105562 and relatives); the release
   # build keeps the warning as an error.

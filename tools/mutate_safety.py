@@ -22,8 +22,11 @@ By default every mutant is run. To iterate on a few survivors:
 Both filters together select the mutants that pass both. A subset run says so in its summary.
 """
 import argparse
+import concurrent.futures
+import json
 import os
 import re
+import shlex
 import shutil
 import subprocess
 import sys
@@ -132,6 +135,59 @@ def parse_lines(text):
     return lines
 
 
+def mutant_commands(build, source, test):
+    """The build's own compile command for SOURCE and link command for TEST, as argument lists."""
+    compile_cmd = None
+    for entry in json.load(open(os.path.join(build, "compile_commands.json"))):
+        if os.path.realpath(entry["file"]) == os.path.realpath(source):
+            compile_cmd = entry.get("arguments") or shlex.split(entry["command"])
+    if compile_cmd is None:
+        raise SystemExit(f"no compile command for {source} in {build}")
+    target = os.path.relpath(test, build)
+    recorded = subprocess.check_output(["ninja", "-C", build, "-t", "commands", target],
+                                       text=True).strip().split("\n")[-1]
+    # CMake's link rule is ": && LINK && post-build steps"; the link is the second part.
+    link = [part for part in recorded.split(" && ") if part.strip() not in ("", ":")][0]
+    link_cmd = shlex.split(link)
+    if target not in link_cmd:
+        raise SystemExit(f"unexpected link command for {target}: {link}")
+    return compile_cmd, link_cmd
+
+
+def try_mutant(build, source, n, text, compile_cmd, link_cmd):
+    """'stillborn', 'killed' or 'passed' for one mutant, built and run in a folder of its own."""
+    folder = os.path.join(build, "mutants", str(n))
+    os.makedirs(folder, exist_ok=True)
+    # The file includes only through the build's -I paths, so it compiles from any folder.
+    mutant_source = os.path.join(folder, os.path.basename(source))
+    obj = os.path.join(folder, "mutant.o")
+    exe = os.path.join(folder, "unit_safety")
+    try:
+        open(mutant_source, "w").write(text)
+        cmd = list(compile_cmd)
+        cmd[cmd.index("-o") + 1] = obj
+        cmd[cmd.index("-c") + 1] = mutant_source
+        if subprocess.call(cmd, cwd=build, stdout=subprocess.DEVNULL,
+                           stderr=subprocess.DEVNULL) != 0:
+            return "stillborn"
+        link = list(link_cmd)
+        at = link.index("-o")
+        link[at + 1] = exe
+        link[at + 2:at + 2] = [obj]
+        if subprocess.call(link, cwd=build, stdout=subprocess.DEVNULL,
+                           stderr=subprocess.DEVNULL) != 0:
+            return "stillborn"
+        try:
+            passed = subprocess.call([exe, "--gtest_brief=1"], cwd=folder,
+                                     stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                                     timeout=60) == 0
+        except subprocess.TimeoutExpired:
+            passed = False  # a hang is detected by the test run: killed
+        return "passed" if passed else "killed"
+    finally:
+        shutil.rmtree(folder, ignore_errors=True)
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--jobs", type=int, default=os.cpu_count() or 2)
@@ -180,6 +236,12 @@ def main():
         path = os.path.join(work, TARGET)
         original = open(path).read()
         lines = original.split("\n")
+        compile_cmd, link_cmd = mutant_commands(build, path, test)
+        # The machinery itself: the unmutated file built this way must pass.
+        if try_mutant(build, path, -1, original, compile_cmd, link_cmd) != "passed":
+            print("the unmutated file, compiled and linked as the mutants are, fails: "
+                  "the build's commands could not be reused")
+            return 2
         results = {"killed": 0, "survived": 0, "equivalent": 0, "stillborn": 0}
         survivors = []
         accepted = []  # equivalent mutants that survived, with their reasons
@@ -187,7 +249,7 @@ def main():
         stillborn = []
         started = time.time()
         seen_keys = set()
-        n = 0
+        selected = []
         for i, what, new_line in mutants(lines):
             key = f"{TARGET}:{i + 1}: {what}"
             seen_keys.add(key)
@@ -195,24 +257,34 @@ def main():
                 continue
             if only_keys is not None and key not in only_keys:
                 continue
-            if args.limit and n >= args.limit:
+            if args.limit and len(selected) >= args.limit:
                 continue
-            n += 1
-            mutated = lines[:i] + [new_line] + lines[i + 1:]
-            open(path, "w").write("\n".join(mutated))
-            built = subprocess.call(["ninja", "-C", build, f"-j{args.jobs}", "unit_safety"],
-                                    stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL) == 0
-            if not built:
+            selected.append((len(selected), key, lines[:i] + [new_line] + lines[i + 1:], new_line))
+
+        def run(item):
+            n, key, mutated, _ = item
+            return n, try_mutant(build, path, n, "\n".join(mutated), compile_cmd, link_cmd)
+
+        # Mutants run side by side, each compiled from its own copy of the file with the build's
+        # recorded command and linked ahead of the library that holds the original object, so
+        # the linker takes the mutant's definitions (the shared build is never touched).
+        outcomes = {}
+        with concurrent.futures.ThreadPoolExecutor(max_workers=max(1, args.jobs)) as pool:
+            for n, outcome in pool.map(run, selected):
+                outcomes[n] = outcome
+                key = selected[n][1]
+                if outcome == "stillborn":
+                    print(f"{key}: did not compile", flush=True)
+                else:
+                    passed = outcome == "passed"
+                    print(f"{key}: {'survived' if passed and key not in equivalents else 'ok'}",
+                          flush=True)
+        for n, key, _, new_line in selected:
+            outcome = outcomes[n]
+            if outcome == "stillborn":
                 results["stillborn"] += 1
                 stillborn.append(key)
-                print(f"{key}: did not compile", flush=True)
-                continue
-            try:
-                passed = subprocess.call([test, "--gtest_brief=1"], stdout=subprocess.DEVNULL,
-                                         stderr=subprocess.DEVNULL, timeout=60) == 0
-            except subprocess.TimeoutExpired:
-                passed = False  # a hang is detected by the test run: killed
-            if not passed:
+            elif outcome == "killed":
                 results["killed"] += 1
                 if key in equivalents:
                     listed_but_killed.append(key)
@@ -222,8 +294,6 @@ def main():
             else:
                 results["survived"] += 1
                 survivors.append(f"{key}\n    {new_line.strip()}")
-            print(f"{key}: {'survived' if passed and key not in equivalents else 'ok'}",
-                  flush=True)
         open(path, "w").write(original)
         elapsed = time.time() - started
         summary = (f"mutants: {sum(results.values())}  killed {results['killed']}  "

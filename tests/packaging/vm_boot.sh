@@ -59,10 +59,9 @@ mmdebstrap --variant=apt --mode=root \
   bookworm "$work/rootfs" > "$work/mmdebstrap.log" 2>&1 ||
   { tail -40 "$work/mmdebstrap.log"; fail "mmdebstrap failed"; }
 grep -E "Creating (user|group)|Created symlink .*forkliftd" "$work/mmdebstrap.log" || true
-kernel=$(ls "$work"/rootfs/boot/vmlinuz-* | head -1)
-initrd=$(ls "$work"/rootfs/boot/initrd.img-* | head -1)
-cp "$kernel" "$work/vmlinuz"
-cp "$initrd" "$work/initrd.img"
+# Debian's kernel package installs one kernel and its initramfs (the symlinks point at them).
+cp "$work/rootfs/boot/$(readlink "$work/rootfs/vmlinuz" | xargs basename)" "$work/vmlinuz"
+cp "$work/rootfs/boot/$(readlink "$work/rootfs/initrd.img" | xargs basename)" "$work/initrd.img"
 mke2fs -q -t ext4 -d "$work/rootfs" "$work/disk.img" 2G
 rm -rf "$work/rootfs"
 t1=$SECONDS
