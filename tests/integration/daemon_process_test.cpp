@@ -731,15 +731,18 @@ TEST_F(DaemonProcess, TalksToSystemd) {
     EXPECT_GE(count("STATUS="), 1);
     EXPECT_GE(count("WATCHDOG=1"), 5);  // every 0.2 s for 2 s
     EXPECT_EQ(count("STOPPING=1"), 1);
-    // Journal output: "<level> <message>", no timestamp.
+    // Journal output: "<N>level message" (the priority journald reads), no timestamp.
     std::istringstream log(slurp(dir_ / "daemon.log"));
     std::string line;
     int lines = 0;
+    int warnings = 0;
     while (std::getline(log, line)) {
       ++lines;
-      EXPECT_TRUE(line.rfind("info ", 0) == 0 || line.rfind("warning ", 0) == 0) << line;
+      warnings += line.rfind("<4>warning ", 0) == 0 ? 1 : 0;
+      EXPECT_TRUE(line.rfind("<6>info ", 0) == 0 || line.rfind("<4>warning ", 0) == 0) << line;
     }
     EXPECT_GT(lines, 2);
+    EXPECT_GE(warnings, 1);  // the supervisor's latch at shutdown
   });
 }
 
