@@ -22,6 +22,12 @@ find_package(tomlplusplus REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json REQUIRED)
 find_package(ompl REQUIRED)  # Reeds-Shepp curves of the manoeuvre planner (src/control)
+if(CMAKE_SYSROOT)
+  # OMPL's config names its include directories and Boost libraries by absolute paths of the
+  # system it was built for; in a cross build that system is the sysroot.
+  list(TRANSFORM OMPL_INCLUDE_DIRS REPLACE "^/usr/" "${CMAKE_SYSROOT}/usr/")
+  list(TRANSFORM OMPL_LIBRARIES REPLACE "^/usr/" "${CMAKE_SYSROOT}/usr/")
+endif()
 pkg_check_modules(GPIOD REQUIRED IMPORTED_TARGET libgpiod)
 pkg_check_modules(MODBUS REQUIRED IMPORTED_TARGET libmodbus)
 pkg_check_modules(LIBUSB REQUIRED IMPORTED_TARGET libusb-1.0)

@@ -2,8 +2,8 @@
 # Installs every Debian 12 package forkliftd needs to build, test and bench-test.
 # Idempotent: packages already present are skipped by apt-get. Needs root (or sudo).
 #   tools/setup.sh                 what building and testing on this machine needs
-#   tools/setup.sh --cross-arm64   also the aarch64 cross toolchain, qemu-user and the :arm64
-#                                  libraries (Debian multiarch) for the aarch64 preset
+#   tools/setup.sh --cross-arm64   also the aarch64 cross toolchain, qemu (user and system) and
+#                                  an arm64 root with the libraries, for the aarch64 preset
 set -euo pipefail
 
 SUDO=""
@@ -37,15 +37,7 @@ packages=(
 )
 
 if ((cross_arm64)); then
-  if ! dpkg --print-foreign-architectures | grep -qx arm64; then
-    $SUDO dpkg --add-architecture arm64
-  fi
-  packages+=(
-    crossbuild-essential-arm64 qemu-user-static pkgconf:arm64
-    libspdlog-dev:arm64 libfmt-dev:arm64 libtomlplusplus-dev:arm64 libgpiod-dev:arm64
-    libmodbus-dev:arm64 libusb-1.0-0-dev:arm64 libsystemd-dev:arm64 libgtest-dev:arm64
-    libgmock-dev:arm64 libglpk-dev:arm64
-  )
+  packages+=(crossbuild-essential-arm64 qemu-user-static qemu-system-arm mmdebstrap)
 fi
 
 missing=()
@@ -57,10 +49,34 @@ done
 
 if ((${#missing[@]} == 0)); then
   echo "setup: all ${#packages[@]} packages present"
-  exit 0
+else
+  echo "setup: installing ${missing[*]}"
+  export DEBIAN_FRONTEND=noninteractive
+  $SUDO apt-get update -qq
+  $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
 fi
 
-echo "setup: installing ${missing[*]}"
-export DEBIAN_FRONTEND=noninteractive
-$SUDO apt-get update -qq
-$SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
+# The arm64 root the aarch64 preset compiles against and its emulated tests run from
+# (toolchain/aarch64-linux-gnu.cmake): Debian 12 arm64 packages extracted, not installed, so
+# nothing of the host's changes (libompl-dev and libompl16 are not multi-arch co-installable).
+# The kernel and busybox are for the arm64 test guest. Made again when the list changes.
+if ((cross_arm64)); then
+  sysroot=${FORKLIFT_ARM64_SYSROOT:-/var/cache/forklift/arm64-sysroot}
+  arm64_packages=libc6-dev,libstdc++-12-dev,libspdlog-dev,libfmt-dev,libeigen3-dev
+  arm64_packages+=,libtomlplusplus-dev,libcli11-dev,nlohmann-json3-dev,libgpiod-dev,libmodbus-dev
+  arm64_packages+=,libusb-1.0-0-dev,libsystemd-dev,libompl-dev,libboost-serialization-dev
+  arm64_packages+=,libboost-filesystem-dev,libboost-system-dev,libgtest-dev,libgmock-dev
+  arm64_packages+=,libglpk-dev,linux-image-arm64,busybox-static
+  if [[ $(cat "$sysroot/.forklift-packages" 2> /dev/null) != "$arm64_packages" ]]; then
+    echo "setup: extracting the arm64 root $sysroot"
+    $SUDO rm -rf "$sysroot.new"
+    $SUDO mkdir -p "$(dirname "$sysroot")"
+    $SUDO mmdebstrap --quiet --variant=extract --mode=root --architectures=arm64 \
+      --include="$arm64_packages" bookworm "$sysroot.new"
+    echo "$arm64_packages" | $SUDO tee "$sysroot.new/.forklift-packages" > /dev/null
+    $SUDO rm -rf "$sysroot"
+    $SUDO mv "$sysroot.new" "$sysroot"
+  else
+    echo "setup: arm64 root $sysroot up to date"
+  fi
+fi
