@@ -3,8 +3,10 @@
 
 Mutations, one at a time, on code lines (not comments): comparison operators flipped or loosened
 (< <=, > >=, == !=), && <-> ||, true <-> false, numeric constants changed (x -> 0 or x -> 2x),
-whole statements dropped, and if-conditions negated. Each mutant is compiled and the safety tests
-run; a mutant that compiles and passes every test SURVIVED. Mutants listed in
+whole statements dropped, and if-conditions negated. Each mutant is compiled with the build's
+recorded command in a folder of its own and linked ahead of the library holding the original, and
+the safety tests run, --jobs mutants at a time; a mutant that compiles and passes every test
+SURVIVED. Mutants listed in
 tools/mutation_equivalent.txt (with the reason they cannot change behaviour) are accepted.
 
 Works on a private copy of the tracked tree (never on the shared working tree), so other builds
