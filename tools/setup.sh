@@ -37,7 +37,7 @@ packages=(
 )
 
 if ((cross_arm64)); then
-  packages+=(crossbuild-essential-arm64 qemu-user-static qemu-system-arm mmdebstrap)
+  packages+=(crossbuild-essential-arm64 qemu-user-static qemu-system-arm mmdebstrap cpio)
 fi
 
 missing=()
