@@ -74,16 +74,16 @@ def library_closure(binaries, sysroot):
     """Every shared library the binaries need, as paths inside the root (symlinks resolved)."""
     dirs = ["lib/aarch64-linux-gnu", "usr/lib/aarch64-linux-gnu", "lib", "usr/lib"]
     found = {}
-    todo = list(binaries)
-    while todo:
-        for name in needed(todo.pop()):
+    pending = list(binaries)
+    while pending:
+        for name in needed(pending.pop()):
             if name in found:
                 continue
             for d in dirs:
                 candidate = os.path.join(sysroot, d, name)
                 if os.path.exists(candidate):
                     found[name] = (d, candidate)
-                    todo.append(candidate)
+                    pending.append(candidate)
                     break
             else:
                 raise SystemExit(f"{name} not found in {sysroot}")
@@ -211,6 +211,20 @@ def parse(serial, selected):
     return passed, failed, failures, "ARM64 done" in serial
 
 
+def report(serial, selected, total, where):
+    """Prints ctest-style counts from a console log; 0 when every selected test passed."""
+    passed, failed, failures, finished = parse(serial, selected)
+    for f in failures:
+        print("FAILED " + f)
+    print(f"{100 * passed // max(total, 1)}% tests passed, {failed} tests failed out of "
+          f"{total} ({where})")
+    if not finished:
+        print(serial[-3000:])
+        print("arm64 guest: the run did not finish")
+        return 1
+    return 0 if failed == 0 and passed == total else 1
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--build", default="build/aarch64")
@@ -241,12 +255,7 @@ def main():
     total = sum(len(e["filters"]) for e in selected.values())
     if args.reparse:
         serial = open(args.reparse, errors="replace").read().replace("\r", "")
-        passed, failed, failures, finished = parse(serial, selected)
-        for f in failures:
-            print("FAILED " + f)
-        print(f"{100 * passed // max(total, 1)}% tests passed, {failed} tests failed out of "
-              f"{total} (arm64 guest{'' if finished else ', unfinished'})")
-        return 0 if finished and failed == 0 and passed == total else 1
+        return report(serial, selected, total, "arm64 guest")
     print(f"arm64 guest: {total} tests in {len(selected)} binaries; {len(left_out)} left out:")
     reasons = {}
     for name, reason in left_out:
@@ -323,16 +332,7 @@ def main():
         if m and args.stats_json:
             open(args.stats_json, "w").write(m.group(1).strip() + "\n")
             print(f"loop statistics in the guest: {args.stats_json}")
-        passed, failed, failures, finished = parse(serial, selected)
-        for f in failures:
-            print("FAILED " + f)
-        print(f"{100 * passed // max(total, 1)}% tests passed, {failed} tests failed out of "
-              f"{total} (arm64 guest, {elapsed:.0f} s)")
-        if not finished:
-            print(serial[-3000:])
-            print("arm64 guest: the run did not finish")
-            return 1
-        return 0 if failed == 0 and passed == total else 1
+        return report(serial, selected, total, f"arm64 guest, {elapsed:.0f} s")
     finally:
         if not args.keep:
             shutil.rmtree(work, ignore_errors=True)

@@ -16,7 +16,6 @@
 #include <chrono>
 #include <cstdlib>
 #include <fstream>
-#include <functional>
 #include <thread>
 #include <vector>
 
@@ -456,10 +455,11 @@ class PeerCredentials : public ::testing::Test {
   }
   gid_t gid(const char* name) const { return ::getgrnam((name + tag_).c_str())->gr_gid; }
 
-  // As user `name`: connect to `path`, send `requests`, and return what came back ("connect
-  // failed" when the socket's permissions kept it out).
-  std::string as_user(const char* name, const std::string& path, const std::string& requests,
-                      int replies) const {
+  // Runs `child(out_fd)` in a forked child after dropping to user `name` (its groups too), and
+  // returns what the child wrote to `out_fd`. `child` is invoked without allocating; whether
+  // its body may allocate depends on the parent having no other threads (see the callers).
+  template <typename Child>
+  std::string in_child_as(const char* name, const Child& child) const {
     const passwd* pw = ::getpwnam((name + tag_).c_str());
     if (pw == nullptr) return "no such user";
     const uid_t uid = pw->pw_uid;
@@ -468,23 +468,43 @@ class PeerCredentials : public ::testing::Test {
     int n = static_cast<int>(groups.size());
     ::getgrouplist(pw->pw_name, primary, groups.data(), &n);
     groups.resize(static_cast<std::size_t>(std::max(n, 0)));
-    sockaddr_un addr{};
-    addr.sun_family = AF_UNIX;
-    std::snprintf(addr.sun_path, sizeof(addr.sun_path), "%s", path.c_str());
     int out[2];
     if (::pipe(out) != 0) return "pipe failed";
-    const pid_t child = ::fork();
-    if (child == 0) {
-      // Only system calls from here: the parent has threads.
+    const pid_t pid = ::fork();
+    if (pid == 0) {
       ::close(out[0]);
       if (::setgroups(groups.size(), groups.data()) != 0 || ::setgid(primary) != 0 ||
           ::setuid(uid) != 0) {
         ::_exit(3);
       }
+      child(out[1]);
+      ::_exit(0);
+    }
+    ::close(out[1]);
+    std::string text;
+    char buf[4096];
+    ssize_t got;
+    while ((got = ::read(out[0], buf, sizeof(buf))) > 0)
+      text.append(buf, static_cast<std::size_t>(got));
+    ::close(out[0]);
+    int status = 0;
+    ::waitpid(pid, &status, 0);
+    return text;
+  }
+
+  // As user `name`: connect to `path`, send `requests`, and return what came back ("connect
+  // failed" when the socket's permissions kept it out).
+  std::string as_user(const char* name, const std::string& path, const std::string& requests,
+                      int replies) const {
+    sockaddr_un addr{};
+    addr.sun_family = AF_UNIX;
+    std::snprintf(addr.sun_path, sizeof(addr.sun_path), "%s", path.c_str());
+    return in_child_as(name, [&](int out) {
+      // Only system calls from here: the parent has threads.
       const int fd = ::socket(AF_UNIX, SOCK_STREAM, 0);
-      if (::connect(fd, reinterpret_cast<sockaddr*>(&addr), sizeof(addr)) != 0) {
-        (void)!::write(out[1], "connect failed", 14);
-        ::_exit(0);
+      if (::connect(fd, reinterpret_cast<const sockaddr*>(&addr), sizeof(addr)) != 0) {
+        (void)!::write(out, "connect failed", 14);
+        return;
       }
       (void)!::write(fd, requests.data(), requests.size());
       char buf[4096];
@@ -493,56 +513,19 @@ class PeerCredentials : public ::testing::Test {
         const ssize_t got = ::read(fd, buf, sizeof(buf));
         if (got <= 0) break;
         for (ssize_t i = 0; i < got; ++i) lines += buf[i] == '\n' ? 1 : 0;
-        (void)!::write(out[1], buf, static_cast<std::size_t>(got));
+        (void)!::write(out, buf, static_cast<std::size_t>(got));
       }
-      ::_exit(0);
-    }
-    ::close(out[1]);
-    std::string text;
-    char buf[4096];
-    ssize_t got;
-    while ((got = ::read(out[0], buf, sizeof(buf))) > 0)
-      text.append(buf, static_cast<std::size_t>(got));
-    ::close(out[0]);
-    int status = 0;
-    ::waitpid(child, &status, 0);
-    return text;
+    });
   }
 
-  // As user `name`: the text `body` returns, run in a child after dropping to that user. The
-  // child allocates, so only for tests whose process has no other threads (no server running).
-  std::string as_user_run(const char* name, const std::function<std::string()>& body) const {
-    const passwd* pw = ::getpwnam((name + tag_).c_str());
-    if (pw == nullptr) return "no such user";
-    const uid_t uid = pw->pw_uid;
-    const gid_t primary = pw->pw_gid;
-    std::vector<gid_t> groups(32);
-    int n = static_cast<int>(groups.size());
-    ::getgrouplist(pw->pw_name, primary, groups.data(), &n);
-    groups.resize(static_cast<std::size_t>(std::max(n, 0)));
-    int out[2];
-    if (::pipe(out) != 0) return "pipe failed";
-    const pid_t child = ::fork();
-    if (child == 0) {
-      ::close(out[0]);
-      if (::setgroups(groups.size(), groups.data()) != 0 || ::setgid(primary) != 0 ||
-          ::setuid(uid) != 0) {
-        ::_exit(3);
-      }
+  // As user `name`: the text `body` returns. The body allocates, so only for tests whose
+  // process has no other threads (no server running).
+  template <typename Body>
+  std::string as_user_run(const char* name, const Body& body) const {
+    return in_child_as(name, [&](int out) {
       const std::string text = body();
-      (void)!::write(out[1], text.data(), text.size());
-      ::_exit(0);
-    }
-    ::close(out[1]);
-    std::string text;
-    char buf[4096];
-    ssize_t got;
-    while ((got = ::read(out[0], buf, sizeof(buf))) > 0)
-      text.append(buf, static_cast<std::size_t>(got));
-    ::close(out[0]);
-    int status = 0;
-    ::waitpid(child, &status, 0);
-    return text;
+      (void)!::write(out, text.data(), text.size());
+    });
   }
 
   std::string tag_;
