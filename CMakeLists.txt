@@ -21,6 +21,7 @@ find_package(Eigen3 REQUIRED NO_MODULE)
 find_package(tomlplusplus REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json REQUIRED)
+find_package(ZLIB REQUIRED)  # crc32() of the recording frames (src/record)
 find_package(ompl REQUIRED)  # Reeds-Shepp curves of the manoeuvre planner (src/control)
 if(CMAKE_SYSROOT)
   # OMPL's config names its include directories and Boost libraries by absolute paths of the

@@ -25,6 +25,15 @@ else()
   target_link_libraries(forklift_perception INTERFACE forklift_hokuyo forklift_core Eigen3::Eigen)
 endif()
 
+# record: framed files, the scan codec and rotated segments of forkliftd --record
+# (docs/recording.md).
+file(GLOB RECORD_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/record/*.cpp)
+forklift_layer(forklift_record
+  SOURCES ${RECORD_SOURCES}
+  INCLUDE_DIRS ${CMAKE_CURRENT_SOURCE_DIR}
+  PUBLIC_LIBS forklift_hokuyo forklift_hal
+  PRIVATE_LIBS ZLIB::ZLIB)
+
 file(GLOB ESTIMATION_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/estimation/*.cpp)
 file(GLOB CONTROL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/control/*.cpp)
 file(GLOB SAFETY_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/safety/*.cpp)
@@ -71,7 +80,7 @@ list(FILTER APP_SOURCES EXCLUDE REGEX ".*/main_forkliftd\\.cpp$")
 forklift_layer(forklift_app
   SOURCES ${APP_SOURCES}
   INCLUDE_DIRS ${CMAKE_CURRENT_SOURCE_DIR}
-  PUBLIC_LIBS forklift_mission forklift_control forklift_sim forklift_estop forklift_mast_sensor forklift_core
+  PUBLIC_LIBS forklift_mission forklift_control forklift_sim forklift_record forklift_estop forklift_mast_sensor forklift_core
               forklift_hal forklift_hal_fake tomlplusplus::tomlplusplus spdlog::spdlog fmt::fmt nlohmann_json::nlohmann_json)
 
 add_executable(forkliftd app/main_forkliftd.cpp)

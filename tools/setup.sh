@@ -20,6 +20,7 @@ packages=(
   libspdlog-dev libfmt-dev libeigen3-dev libtomlplusplus-dev libcli11-dev nlohmann-json3-dev
   libgpiod-dev libmodbus-dev libusb-1.0-0-dev libsystemd-dev
   libompl-dev libboost-serialization-dev libboost-filesystem-dev libboost-system-dev
+  zlib1g-dev
   # tests and benchmarks
   libgtest-dev libgmock-dev libbenchmark-dev libglpk-dev
   # SocketCAN tests inside User-Mode Linux, and the DBC cross-check
@@ -66,7 +67,7 @@ if ((cross_arm64)); then
   arm64_packages+=,libtomlplusplus-dev,libcli11-dev,nlohmann-json3-dev,libgpiod-dev,libmodbus-dev
   arm64_packages+=,libusb-1.0-0-dev,libsystemd-dev,libompl-dev,libboost-serialization-dev
   arm64_packages+=,libboost-filesystem-dev,libboost-system-dev,libgtest-dev,libgmock-dev
-  arm64_packages+=,libglpk-dev,linux-image-arm64,busybox-static
+  arm64_packages+=,libglpk-dev,zlib1g-dev,linux-image-arm64,busybox-static
   if [[ $(cat "$sysroot/.forklift-packages" 2> /dev/null) != "$arm64_packages" ]]; then
     echo "setup: extracting the arm64 root $sysroot"
     $SUDO rm -rf "$sysroot.new"

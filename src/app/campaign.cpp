@@ -12,6 +12,7 @@
 #include "app/control_loop.hpp"
 #include "app/loop_params.hpp"
 #include "app/planner_worker.hpp"
+#include "app/recorder.hpp"
 #include "app/sim_lidar_feed.hpp"
 #include "core/event_log.hpp"
 #include "default_campaign.hpp"
@@ -252,11 +253,28 @@ TrialRecord run_one(const sim::Scenario& scenario, int index, std::uint64_t seed
   if (setup.tine_mount) params.mounts[0] = *setup.tine_mount;
   perception::ScanProcessorConfig processor;
   processor.mounts = params.mounts;
-  vehicle::VehicleLink link(*daemon_ep);
+  std::unique_ptr<Recorder> recorder;
+  std::unique_ptr<RecordingCanBus> recorded_bus;
+  // The calibration pass of a --calibrate trial is not recorded: the recording is the mission.
+  if (!options.record_dir.empty() && !setup.calibration_pass) {
+    recorder = std::make_unique<Recorder>(
+        options.record_dir, recording_start(options.config, params, rec.controller, "lock-step"));
+    recorded_bus = std::make_unique<RecordingCanBus>(*daemon_ep, *recorder, clock);
+  }
+  vehicle::VehicleLink link(recorded_bus ? static_cast<hal::CanBus&>(*recorded_bus) : *daemon_ep);
   SimLidarFeed lidars(world, scenario, truck.state(), processor);
   InlinePlanner planner;
   core::EventLog log;
   ControlLoop loop(link, params, log, &lidars, {}, &planner);
+  if (recorder) {
+    loop.record_to(recorder.get());
+    lidars.record_to(recorder.get());
+  }
+  // The loop's tick; a recording is written out after each (no writer thread: deterministic).
+  const auto loop_step = [&](double now_s, int at) {
+    loop.step(now_s, static_cast<std::uint64_t>(at / 2));
+    if (recorder) recorder->drain();
+  };
 
   const geometry::Pose2 pallet0 = world.initial_pallet_pose();
   const geometry::Pose2 start =
@@ -286,7 +304,7 @@ TrialRecord run_one(const sim::Scenario& scenario, int index, std::uint64_t seed
     clock.set(t);
     truck.step(t);
     world.step(truck.state(), t);
-    if (step % 2 == 1) loop.step(t, static_cast<std::uint64_t>(step / 2));
+    if (step % 2 == 1) loop_step(t, step);
     core::LogEvent ev;
     while (log.pop(ev)) {
     }
@@ -334,7 +352,7 @@ TrialRecord run_one(const sim::Scenario& scenario, int index, std::uint64_t seed
       clock.set(t);
       truck.step(t);
       world.step(truck.state(), t);
-      if (step % 2 == 1) loop.step(t, static_cast<std::uint64_t>(step / 2));
+      if (step % 2 == 1) loop_step(t, step);
       core::LogEvent ev;
       while (log.pop(ev)) {
       }

@@ -21,22 +21,25 @@
 namespace forklift::app {
 
 struct TrialOptions {
-  Config config;                // the daemon's configuration the loop is built from
-  std::string controller;       // "" (the configuration's), "steering-law" or "mpc"
-  double max_trial_s = 300.0;   // virtual time; beyond it the trial fails ("trial timeout")
+  Config config;               // the daemon's configuration the loop is built from
+  std::string controller;      // "" (the configuration's), "steering-law" or "mpc"
+  double max_trial_s = 300.0;  // virtual time; beyond it the trial fails ("trial timeout")
   double trajectory_period_s = 0.1;
   std::ostream* trace = nullptr;  // JSON Lines at 10 Hz: truth, estimates, commands
   // Calibrate the tine LIDAR first (forkliftctl calibrate tine-lidar) with the trial's truck in a
   // workshop (calibration_bay: no slip, an empty pallet 4 m ahead), then run the mission with the
   // mount it found.
   bool calibrate = false;
+  // Record the trial as forkliftd --record does into this directory (docs/recording.md), for
+  // forkliftctl replay. Empty: no recording.
+  std::string record_dir;
 };
 
 // A calibration run on its own: the calibrated tine mount, or nullopt with `failure` set.
 struct CalibrationOutcome {
   bool ok = false;
-  geometry::Mount mount{};          // nominal corrected by the fit
-  double yaw_error_rad = 0.0;       // of the corrected mount against the simulated true one
+  geometry::Mount mount{};     // nominal corrected by the fit
+  double yaw_error_rad = 0.0;  // of the corrected mount against the simulated true one
   double y_error_m = 0.0;
   double true_yaw_error_rad = 0.0;  // the simulated mounting error (what an uncalibrated truck has)
   std::string failure;

@@ -406,6 +406,26 @@ Config parse_config(const std::string& text, const std::string& path) {
   read_gpio(top, path, config.gpio);
   read_mast_sensor(top, path, config.mast_sensor);
 
+  TableReader record(section(top, "record"), "record", path);
+  record.read("dir", config.record.dir);
+  if (!config.record.dir.empty() && config.record.dir.front() != '/') {
+    const auto slash = path.find_last_of('/');
+    if (slash != std::string::npos)
+      config.record.dir = path.substr(0, slash + 1) + config.record.dir;
+  }
+  record.read_in("segment_mb", config.record.segment_mb, 1.0, 4096.0);
+  record.read_in("total_mb", config.record.total_mb, 1.0, 1048576.0);
+  if (config.record.total_mb < config.record.segment_mb) {
+    const toml::node* n =
+        record.node("total_mb") != nullptr ? record.node("total_mb") : record.node("segment_mb");
+    record.fail(
+        n->source(),
+        fmt::format("'record.total_mb' = {} is less than one segment ('record.segment_mb' = "
+                    "{})",
+                    config.record.total_mb, config.record.segment_mb));
+  }
+  record.reject_unknown();
+
   TableReader bench(section(top, "bench"), "bench", path);
   bench.read_positive("default_duration_s", config.bench.default_duration_s, 60.0);
   bench.read_positive("max_duration_s", config.bench.max_duration_s, 60.0);

@@ -127,6 +127,14 @@ struct BenchSection {
   double max_duration_s = 30.0;
 };
 
+// forkliftd --record's files (docs/recording.md). Recording is on when `dir` is set here or
+// --record DIR is given (which takes precedence).
+struct RecordSection {
+  std::string dir;           // relative to the configuration file's directory; "" = off
+  double segment_mb = 64.0;  // each file, before the next one is started
+  double total_mb = 1024.0;  // each kind of file (scans, CAN, loop): the oldest files go
+};
+
 struct Config {
   std::string path;
   LoopSection loop;
@@ -140,6 +148,7 @@ struct Config {
   MastSensorSection mast_sensor;
   BenchSection bench;
   MissionSection mission;
+  RecordSection record;
 };
 
 // Reads and validates a configuration file. Throws ConfigError.

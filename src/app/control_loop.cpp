@@ -17,18 +17,17 @@ const char* to_string(LoopPhase phase) {
   return "unknown";
 }
 
-namespace {
-
-estimation::OdometryConfig odometry_config(const ControlLoopParams& p) {
-  estimation::OdometryConfig c;
-  c.wheelbase_m = p.wheelbase_m;
-  c.heel_offset_m = p.heel_offset_m;
-  c.encoder_counts_per_m = p.encoder_counts_per_m;
-  c.use_gyro = p.use_gyro;
-  return c;
+AutonomyParams autonomy_params(const ControlLoopParams& p) {
+  AutonomyParams a;
+  a.odometry.wheelbase_m = p.wheelbase_m;
+  a.odometry.heel_offset_m = p.heel_offset_m;
+  a.odometry.encoder_counts_per_m = p.encoder_counts_per_m;
+  a.odometry.use_gyro = p.use_gyro;
+  a.mounts = p.mounts;
+  a.mission = p.mission;
+  a.initial_pose = p.initial_pose;
+  return a;
 }
-
-}  // namespace
 
 ControlLoop::ControlLoop(vehicle::VehicleLink& link, const ControlLoopParams& params,
                          core::EventLog& log, LidarFeed* lidars, const SafetyIo& io,
@@ -39,12 +38,10 @@ ControlLoop::ControlLoop(vehicle::VehicleLink& link, const ControlLoopParams& pa
       params_(params),
       log_(log),
       bench_(params.limits),
-      odometry_(odometry_config(params)),
-      mission_(params.mission),
+      autonomy_(autonomy_params(params)),
       planner_(planner),
       supervisor_(params.safety_limits, params.safety_timeouts),
       bus_off_(params.bus_off) {
-  odometry_.reset(params.initial_pose);
   io_status_.estop_configured = io_.estop != nullptr;
   io_status_.relay_configured = io_.relay != nullptr;
   io_status_.beacon_configured = io_.beacon != nullptr;
@@ -204,16 +201,32 @@ bool ControlLoop::push_mission(const MissionCommand& command) {
   return missions_.try_push(command);
 }
 
-void ControlLoop::take_commands(double now_s, bool& reset) {
+void ControlLoop::abort_mission(double now_s, std::uint64_t cycle, const char* why) {
+  autonomy_.mission().abort(now_s);
+  if (recorder_ != nullptr) {
+    MissionCall call;
+    call.cycle = cycle;
+    call.now_s = now_s;
+    call.kind = MissionCall::Kind::kAbort;
+    call.accepted = true;
+    call.why = why;
+    recorder_->mission_call(call);
+  }
+}
+
+void ControlLoop::take_commands(double now_s, std::uint64_t cycle, bool& reset) {
   control::OperatorCommand command;
   while (commands_.try_pop(command)) {
     ++operator_commands_;
+    if (recorder_ != nullptr) recorder_->operator_command(cycle, now_s, command);
     if (phase_ != LoopPhase::kRunning) continue;  // shutting down: nothing new starts
     if (command.kind == control::OperatorCommand::Kind::kReset) reset = true;
     // A stop ends a mission too; a bench command while one runs is not for the truck.
-    if (command.kind == control::OperatorCommand::Kind::kStop) mission_.abort(now_s);
-    if (mission_.running() && (command.kind == control::OperatorCommand::Kind::kJog ||
-                               command.kind == control::OperatorCommand::Kind::kMast)) {
+    if (command.kind == control::OperatorCommand::Kind::kStop) {
+      abort_mission(now_s, cycle, "stop command");
+    }
+    if (autonomy_.mission().running() && (command.kind == control::OperatorCommand::Kind::kJog ||
+                                          command.kind == control::OperatorCommand::Kind::kMast)) {
       continue;
     }
     bench_.apply(command, now_s);
@@ -222,85 +235,27 @@ void ControlLoop::take_commands(double now_s, bool& reset) {
   while (missions_.try_pop(m)) {
     ++operator_commands_;
     if (m.kind == MissionCommand::Kind::kAbort) {
-      mission_.abort(now_s);
-    } else if (phase_ == LoopPhase::kRunning && mission_.start(m.directive, now_s)) {
-      bench_.cancel();
+      abort_mission(now_s, cycle, "operator abort");
+      continue;
     }
-  }
-}
-
-void ControlLoop::update_odometry(const vehicle::VehicleFeedback& fb) {
-  if (fb.wheel_rx_s <= last_wheel_rx_s_) return;
-  estimation::OdometrySample sample;
-  sample.stamp_s = fb.wheel_rx_s;
-  sample.speed_mps = fb.wheel.speed_mps;
-  sample.has_encoder = params_.encoder_counts_per_m > 0.0;
-  sample.encoder_ticks = fb.wheel.encoder_ticks;
-  sample.steer_rad = fb.steering.angle_rad;
-  // The gyro's report of the same cycle (both at 100 Hz); an old one is no rate at all.
-  sample.has_yaw_rate = fb.yaw_rx_s > 0.0 && std::abs(fb.wheel_rx_s - fb.yaw_rx_s) < 0.03;
-  sample.yaw_rate_radps = fb.yaw.yaw_rate_radps;
-  odometry_.update(sample);
-  last_wheel_rx_s_ = fb.wheel_rx_s;
-  history_.push({fb.wheel_rx_s, odometry_.pose(), {fb.mast.height_m, fb.mast.tilt_angle_rad}});
-}
-
-void ControlLoop::place_detections() {
-  pallet_obs_count_ = 0;
-  bed_obs_count_ = 0;
-  if (lidars_ == nullptr) return;
-  for (const perception::PerceptionEvent& ev : lidars_->events()) {
-    if (ev.pallet_tried && ev.pallet.detected && pallet_obs_count_ < kMaxObservations) {
-      const auto at = history_.at(ev.pallet_capture_s);
-      if (!at) {
-        ++unplaced_;
-        continue;
-      }
-      const Eigen::Isometry3d sensor =
-          geometry::sensor_in_site(at->vehicle, at->mast, params_.mounts[kTineLidar]);
-      const geometry::PlacedDetection p =
-          geometry::place_in_site(sensor, {ev.pallet.x_m, ev.pallet.y_m, ev.pallet.yaw_rad});
-      mission::PalletObservation& o = pallet_obs_[pallet_obs_count_++];
-      o.capture_s = ev.pallet_capture_s;
-      o.in_sensor = {ev.pallet.x_m, ev.pallet.y_m, ev.pallet.yaw_rad};
-      o.vehicle = at->vehicle;
-      o.mast = at->mast;
-      o.z_m = p.z_m;
-      o.range_m = std::hypot(ev.pallet.x_m, ev.pallet.y_m);
-      o.site = ev.pallet;
-      o.site.x_m = p.pose.x_m;
-      o.site.y_m = p.pose.y_m;
-      o.site.yaw_rad = p.pose.yaw_rad;
-      ++pallet_detections_;
-    }
-    // Both sides, or one: the other plane may miss a bed whose side is near the VOI.
-    const bool one_side = ev.truck.left.ok != ev.truck.right.ok;
-    if (ev.truck_tried && (ev.truck.detected || one_side) && bed_obs_count_ < kMaxObservations) {
-      const auto at = history_.at(ev.truck_capture_s);
-      if (!at) {
-        ++unplaced_;
-        continue;
-      }
-      estimation::BedMeasurement& b = bed_obs_[bed_obs_count_++];
-      b.stamp_s = ev.truck_capture_s;
-      b.left = geometry::transform(at->vehicle, {ev.truck.left.point.x(), ev.truck.left.point.y()});
-      b.right =
-          geometry::transform(at->vehicle, {ev.truck.right.point.x(), ev.truck.right.point.y()});
-      b.has_left = ev.truck.left.ok;
-      b.has_right = ev.truck.right.ok;
-      b.height_m = ev.truck.detected
-                       ? ev.truck.height_m
-                       : (b.has_left ? ev.truck.left.height_m : ev.truck.right.height_m);
-      b.range_m = ev.truck.detected
-                      ? 0.5 * (ev.truck.left.distance_m + ev.truck.right.distance_m)
-                      : (b.has_left ? ev.truck.left.distance_m : ev.truck.right.distance_m);
-      ++bed_detections_;
+    const bool accepted =
+        phase_ == LoopPhase::kRunning && autonomy_.mission().start(m.directive, now_s);
+    if (accepted) bench_.cancel();
+    if (recorder_ != nullptr) {
+      MissionCall call;
+      call.cycle = cycle;
+      call.now_s = now_s;
+      call.kind = MissionCall::Kind::kStart;
+      call.directive = m.directive;
+      call.accepted = accepted;
+      call.why = "directive";
+      recorder_->mission_call(call);
     }
   }
 }
 
 void ControlLoop::log_mission(double now_s) {
-  const mission::MissionStatus& m = mission_.status();
+  const mission::MissionStatus& m = autonomy_.mission().status();
   if (m.state == last_mission_state_) return;
   last_mission_state_ = m.state;
   // The reasons are static strings without braces: safe as a format of their own.
@@ -357,53 +312,44 @@ void ControlLoop::log_transitions(double now_s, const safety::Output& out) {
 void ControlLoop::step(double now_s, std::uint64_t cycle, bool late) {
   link_.poll(now_s);
   const vehicle::VehicleFeedback& fb = link_.feedback();
-  update_odometry(fb);
   if (late) ++late_cycles_;
   if (lidars_ != nullptr) lidars_->poll(now_s);
-  place_detections();
+  const std::span<const perception::PerceptionEvent> events =
+      lidars_ != nullptr ? lidars_->events() : std::span<const perception::PerceptionEvent>{};
+  autonomy_.observe(now_s, fb, events);
 
   bool reset = false;
-  take_commands(now_s, reset);
+  take_commands(now_s, cycle, reset);
   if (phase_ == LoopPhase::kRunning && shutdown_requested_.load(std::memory_order_acquire)) {
     phase_ = LoopPhase::kStopping;
     shutdown_started_s_ = now_s;
     bench_.cancel();
-    mission_.abort(now_s);
+    abort_mission(now_s, cycle, "shutdown");
     log_.post(now_s, core::LogLevel::kInfo, "shutdown: bringing the truck to a stop");
   }
 
   // The mission: estimation (its filters), decisions, the setpoint it wants.
-  if (std::abs(fb.wheel.speed_mps) > kStillMps) still_since_s_ = now_s;
-  if (!mission_stalled_.load(std::memory_order_relaxed)) {
-    mission::MissionInputs mi;
-    mi.now_s = now_s;
-    mi.vehicle = odometry_.pose();
-    mi.speed_mps = fb.wheel.speed_mps;
-    mi.steer_rad = fb.steering.angle_rad;
-    mi.standing = now_s - still_since_s_ >= kStillForS;
-    mi.mast = {fb.mast.height_m, fb.mast.tilt_angle_rad};
-    mi.safety_normal = safety_normal_;
-    mi.load_kg = io_status_.mast_sensor_fresh ? io_status_.mast_sensor.reading.load_mass_kg : -1.0;
-    mi.pallets = {pallet_obs_.data(), pallet_obs_count_};
-    mi.beds = {bed_obs_.data(), bed_obs_count_};
+  MissionTickInputs mi;
+  mi.now_s = now_s;
+  mi.safety_normal = safety_normal_;
+  mi.load_kg = io_status_.mast_sensor_fresh ? io_status_.mast_sensor.reading.load_mass_kg : -1.0;
+  const bool stepped = !mission_stalled_.load(std::memory_order_relaxed);
+  if (stepped) {
     mi.plan = planner_ != nullptr ? planner_->poll() : nullptr;
     if (planner_ != nullptr) mi.calibration = planner_->poll_calibration(mi.calibration_error);
-    mission_out_ = mission_.step(mi);
+    // The nominal the fit starts from is the mount before this tick's correction.
+    const geometry::Mount tine_before = autonomy_.tine_mount();
+    mission_out_ = autonomy_.step_mission(mi);
     if (mission_out_.plan_requested && planner_ != nullptr) {
       (void)planner_->submit(mission_out_.plan_request);
     }
     if (mission_out_.calibration_requested && planner_ != nullptr) {
-      (void)planner_->submit_calibration(mission_out_.calibration_observations,
-                                         params_.mounts[kTineLidar]);
+      (void)planner_->submit_calibration(mission_out_.calibration_observations, tine_before);
     }
-    if (mi.calibration != nullptr && mi.calibration->observable) {
-      // From now on detections are placed with the calibrated mount; the configuration file is
-      // forkliftctl calibrate's to write.
-      params_.mounts[kTineLidar] =
-          estimation::corrected_mount(params_.mounts[kTineLidar], *mi.calibration);
+    if (autonomy_.mount_calibrated()) {
       log_.post(now_s, core::LogLevel::kInfo,
                 "tine LIDAR calibrated: mount yaw {} deg, lateral {} m (applied)",
-                params_.mounts[kTineLidar].yaw_rad * 180.0 / M_PI, params_.mounts[kTineLidar].y_m);
+                autonomy_.tine_mount().yaw_rad * 180.0 / M_PI, autonomy_.tine_mount().y_m);
     }
     if (lidars_ != nullptr) lidars_->request(mission_out_.perception);
   }
@@ -494,22 +440,57 @@ void ControlLoop::step(double now_s, std::uint64_t cycle, bool late) {
   s.bus_off_held = in.bus_off;
   s.bus_off_episodes = bus_off_.episodes();
   s.bus_off_flapping = bus_off_.flapping();
-  s.odometry = odometry_.pose();
-  s.odometry_distance_m = odometry_.distance_m();
-  s.odometry_covariance = odometry_.covariance();
-  s.gyro_bias_radps = odometry_.gyro_bias_radps();
-  s.mission = mission_.status();
+  const estimation::Odometry& odometry = autonomy_.odometry();
+  s.odometry = odometry.pose();
+  s.odometry_distance_m = odometry.distance_m();
+  s.odometry_covariance = odometry.covariance();
+  s.gyro_bias_radps = odometry.gyro_bias_radps();
+  s.mission = autonomy_.mission().status();
   s.mission_active = mission_out_.active;
-  s.pallet_detections = pallet_detections_;
-  s.bed_detections = bed_detections_;
-  s.unplaced_detections = unplaced_;
-  s.tine_mount = params_.mounts[kTineLidar];
+  s.pallet_detections = autonomy_.pallet_detections();
+  s.bed_detections = autonomy_.bed_detections();
+  s.unplaced_detections = autonomy_.unplaced();
+  s.tine_mount = autonomy_.tine_mount();
   s.setpoint = setpoint;
   s.jog_remaining_s = bench_.jog_remaining_s(now_s);
   s.operator_commands = operator_commands_;
   s.commands_dropped = commands_.dropped();
   if (lidars_ != nullptr) s.lidars = lidars_->loop_state();
   status_.publish();
+
+  if (recorder_ != nullptr) {
+    record_cycle(now_s, cycle, late, fb, events, mi, stepped, out, commands);
+  }
+}
+
+void ControlLoop::record_cycle(double now_s, std::uint64_t cycle, bool late,
+                               const vehicle::VehicleFeedback& fb,
+                               std::span<const perception::PerceptionEvent> events,
+                               const MissionTickInputs& mi, bool stepped, const safety::Output& out,
+                               const vehicle::CommandSet& commands) {
+  CycleRecord& r = record_;
+  r.cycle = cycle;
+  r.now_s = now_s;
+  r.late = late;
+  r.feedback = fb;
+  r.events = 0;
+  for (const perception::PerceptionEvent& ev : events) {
+    if (r.events == CycleRecord::kMaxEvents) break;
+    r.event_slot[r.events] = static_cast<std::uint8_t>(ev.slot);
+    r.event_scan[r.events] = ev.scan_counter;
+    ++r.events;
+  }
+  r.safety_normal = mi.safety_normal;
+  r.load_kg = mi.load_kg;
+  r.plan_arrived = mi.plan != nullptr ? mi.plan->id : 0;
+  r.calibration_arrived = mi.calibration != nullptr || mi.calibration_error != nullptr;
+  record_decisions(autonomy_, stepped, r);
+  r.safety_state = out.state;
+  r.safety_reason = out.reason;
+  r.sent = commands;
+  r.mast_sensor_configured = io_status_.mast_sensor_configured;
+  r.mast_sensor = io_status_.mast_sensor;
+  recorder_->cycle(r);
 }
 
 }  // namespace forklift::app

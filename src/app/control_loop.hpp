@@ -6,7 +6,9 @@
 #include <atomic>
 #include <cstdint>
 
+#include "app/autonomy.hpp"
 #include "app/lidar_set.hpp"
+#include "app/loop_recording.hpp"
 #include "control/approach_planner.hpp"
 #include "control/bench_commander.hpp"
 #include "core/event_log.hpp"
@@ -44,6 +46,9 @@ struct ControlLoopParams {
   double horn_s = 0.5;              // the horn sounds this long when the truck becomes engaged
   vehicle::BusOffPolicyConfig bus_off{};
 };
+
+// Autonomy's share of the loop's parameters (replay builds the same autonomy from them).
+AutonomyParams autonomy_params(const ControlLoopParams& params);
 
 // The safety devices the loop reads and drives every tick; each may be absent (nullptr). Without
 // an e-stop input the truck's own chain is the only e-stop; without the mast sensor the mast is
@@ -131,6 +136,10 @@ class ControlLoop {
               LidarFeed* lidars = nullptr, const SafetyIo& io = {},
               control::PlannerPort* planner = nullptr);
 
+  // Before the first step: every tick, mission call and operator command goes to `recorder`
+  // from then on (it must outlive the loop).
+  void record_to(LoopRecorderPort* recorder) { recorder_ = recorder; }
+
   // Loop thread. `late`: this cycle missed its deadline (the executor skipped ahead).
   void step(double now_s, std::uint64_t cycle, bool late = false);
 
@@ -147,11 +156,14 @@ class ControlLoop {
   const LoopStatus& read_status() { return status_.read(); }
 
  private:
-  void take_commands(double now_s, bool& reset);
-  void update_odometry(const vehicle::VehicleFeedback& fb);
+  void take_commands(double now_s, std::uint64_t cycle, bool& reset);
+  void abort_mission(double now_s, std::uint64_t cycle, const char* why);
   void log_mission(double now_s);
-  // Perception's results of this tick, placed in the site frame for the mission.
-  void place_detections();
+  void record_cycle(double now_s, std::uint64_t cycle, bool late,
+                    const vehicle::VehicleFeedback& fb,
+                    std::span<const perception::PerceptionEvent> events,
+                    const MissionTickInputs& mi, bool stepped, const safety::Output& out,
+                    const vehicle::CommandSet& commands);
   void log_transitions(double now_s, const safety::Output& out);
   // Reads the e-stop input and the mast sensor into the supervisor's inputs.
   void read_safety_inputs(double now_s, safety::Inputs& in);
@@ -165,35 +177,22 @@ class ControlLoop {
   ControlLoopParams params_;
   core::EventLog& log_;
   control::BenchCommander bench_;
-  estimation::Odometry odometry_;
-  estimation::PoseHistory history_;
-  mission::Mission mission_;
+  Autonomy autonomy_;
   control::PlannerPort* planner_;
+  LoopRecorderPort* recorder_ = nullptr;
   safety::Supervisor supervisor_;
   vehicle::BusOffPolicy bus_off_;
   hal::SpscRing<control::OperatorCommand, 64> commands_;
   hal::SpscRing<MissionCommand, 16> missions_;
   std::atomic<bool> mission_stalled_{false};
   mission::MissionOutputs mission_out_{};
-  static constexpr std::size_t kMaxObservations = 16;
-  std::array<mission::PalletObservation, kMaxObservations> pallet_obs_{};
-  std::size_t pallet_obs_count_ = 0;
-  std::array<estimation::BedMeasurement, kMaxObservations> bed_obs_{};
-  std::size_t bed_obs_count_ = 0;
-  std::uint64_t pallet_detections_ = 0;
-  std::uint64_t bed_detections_ = 0;
-  std::uint64_t unplaced_ = 0;
   bool safety_normal_ = false;
-  // Standing: the wheel below kStillMps for kStillForS (the mission waits for it between moves).
-  static constexpr double kStillMps = 0.005;
-  static constexpr double kStillForS = 0.2;
-  double still_since_s_ = 0.0;
   mission::State last_mission_state_ = mission::State::kIdle;
+  CycleRecord record_{};  // built in place: a few kilobytes, not on the loop's stack
   hal::TripleBuffer<LoopStatus> status_;
   std::atomic<bool> shutdown_requested_{false};
   std::atomic<bool> stopped_{false};
 
-  double last_wheel_rx_s_ = 0.0;
   double shutdown_started_s_ = 0.0;
   int disable_cycles_left_ = 0;
   LoopPhase phase_ = LoopPhase::kRunning;

@@ -28,6 +28,7 @@
 #include "app/loop_params.hpp"
 #include "app/perception_stage.hpp"
 #include "app/planner_worker.hpp"
+#include "app/recorder.hpp"
 #include "app/status_json.hpp"
 #include "app/watchdog_gate.hpp"
 #include "core/loop_executor.hpp"
@@ -160,7 +161,26 @@ int Daemon::run(std::optional<double> run_for_s, const std::string& stats_json_p
   const double started_s = clock.now();
   Devices devices = build_devices(config_);
   core::EventLog loop_log;
-  vehicle::VehicleLink link(*devices.vehicle_can);
+  ControlLoopParams params = loop_params(config_);
+  if (devices.sim) params.initial_pose = devices.sim->start_pose();
+  // --record: the recorder sees every frame on the vehicle bus, every scan and every tick.
+  std::unique_ptr<Recorder> recorder;
+  std::unique_ptr<RecordingCanBus> recorded_bus;
+  if (!config_.record.dir.empty()) {
+    RecorderLimits limits;
+    limits.segment_bytes = static_cast<std::uint64_t>(config_.record.segment_mb * 1048576.0);
+    limits.total_bytes = static_cast<std::uint64_t>(config_.record.total_mb * 1048576.0);
+    const std::string controller =
+        params.mission.controller == mission::Controller::kMpc ? "mpc" : "steering-law";
+    recorder = std::make_unique<Recorder>(
+        config_.record.dir, recording_start(config_, params, controller, "forkliftd"), limits);
+    recorded_bus = std::make_unique<RecordingCanBus>(*devices.vehicle_can, *recorder, clock);
+    spdlog::info("recording to {} (run {}; files of {} MB, at most {} MB of each kind)",
+                 config_.record.dir, recorder->run_id(), config_.record.segment_mb,
+                 config_.record.total_mb);
+  }
+  vehicle::VehicleLink link(recorded_bus ? static_cast<hal::CanBus&>(*recorded_bus)
+                                         : *devices.vehicle_can);
   LidarSet lidars(config_, devices.sim.get());
   SafetyDrivers safety_drivers(config_, devices, clock);
   if (!config_.gpio.configured) {
@@ -169,13 +189,16 @@ int Daemon::run(std::optional<double> run_for_s, const std::string& stats_json_p
         "only the truck's e-stop chain stops it");
   }
   // Perception runs on its own thread between the sensors and the loop; planning on another.
-  ControlLoopParams params = loop_params(config_);
-  if (devices.sim) params.initial_pose = devices.sim->start_pose();
   perception::ScanProcessorConfig processor;
   processor.mounts = params.mounts;
   PerceptionStage perception(lidars, processor);
   PlannerWorker planner;
   ControlLoop control(link, params, loop_log, &perception, safety_drivers.io(), &planner);
+  if (recorder) {
+    control.record_to(recorder.get());
+    perception.record_to(recorder.get());
+    recorder->start();
+  }
 
   std::vector<core::EventLog*> logs{&loop_log};
   if (devices.sim) logs.push_back(&devices.sim->log());
@@ -236,6 +259,7 @@ int Daemon::run(std::optional<double> run_for_s, const std::string& stats_json_p
                                         {"accept_failures", self->accept_failures()},
                                         {"requests_denied", self->requests_denied()}};
           }
+          if (recorder) status["recording"] = recorder_status_json(*recorder);
           return {{"ok", true}, {"status", std::move(status)}};
         }
         if (std::optional<nlohmann::json> reply =
@@ -296,6 +320,15 @@ int Daemon::run(std::optional<double> run_for_s, const std::string& stats_json_p
   perception.stop();
   lidars.stop();
   if (devices.sim) devices.sim->stop();
+  if (recorder) {
+    recorder->stop();
+    const RecorderStats r = recorder->stats();
+    spdlog::log(r.dropped > 0 || r.write_errors > 0 ? spdlog::level::warn : spdlog::level::info,
+                "recording in {}: {} ticks, {} scans, {} CAN frames, {} bytes; {} records dropped "
+                "(a full ring), {} writes refused",
+                recorder->dir(), r.cycles, r.scans, r.can_frames, r.bytes, r.dropped,
+                r.write_errors);
+  }
 
   const core::LoopStatsSnapshot stats = executor.final_stats();
   print_stats(stats);

@@ -22,11 +22,15 @@ int main(int argc, char** argv) {
   std::string run_for_text;
   std::string stats_json;
   std::string log_level;
+  std::string record_dir;
   cli.set_version_flag("--version", std::string("forkliftd ") + kVersion);
   cli.add_option("--config", config_path, "configuration file (TOML)")->required();
   cli.add_option("--run-for", run_for_text,
                  "run this long (e.g. 10s), then stop the truck and exit 0");
   cli.add_option("--stats-json", stats_json, "write the loop statistics here at exit");
+  cli.add_option("--record", record_dir,
+                 "record scans, CAN frames and the loop's decisions into this directory "
+                 "(docs/recording.md; overrides [record] dir)");
   cli.add_option("--log-level", log_level,
                  "trace, debug, info, warn, error, critical, off (overrides the configuration)");
   try {
@@ -42,6 +46,7 @@ int main(int argc, char** argv) {
     if (!run_for_text.empty()) run_for_s = app::parse_duration_s(run_for_text);
     config = app::load_config(config_path);
     if (!log_level.empty()) config.log.level = log_level;
+    if (!record_dir.empty()) config.record.dir = record_dir;
     app::init_logging(config.log.level);
   } catch (const app::ConfigError& e) {
     std::cerr << e.what() << '\n';

@@ -45,6 +45,7 @@ void PerceptionStage::run() {
         const std::int64_t t0 = core::monotonic_ns();
         const perception::PerceptionRequest& request = requests_.read();
         processor_.process(lidars_.slot(i), *scan, request, event->event);
+        if (recorder_ != nullptr) recorder_->scan(lidars_.slot(i), *scan, request, event->event);
         event->points = scan->count;
         event->valid = valid_points(*scan);
         pool.release();

@@ -11,6 +11,7 @@
 #include <thread>
 
 #include "app/lidar_set.hpp"
+#include "app/loop_recording.hpp"
 #include "hal/clock.hpp"
 #include "hal/utility/spsc_ring.hpp"
 #include "hal/utility/triple_buffer.hpp"
@@ -38,6 +39,9 @@ class PerceptionStage final : public LidarFeed {
     return {events_->data(), event_count_};
   }
   void request(const perception::PerceptionRequest& request) override;
+  // Before start(): every scan, its request and its result go to `recorder` too (on this
+  // stage's thread; the recorder must outlive the stage).
+  void record_to(LoopRecorderPort* recorder) { recorder_ = recorder; }
 
   // Any thread: scans processed, and events the loop's ring had no room for.
   [[nodiscard]] std::uint64_t processed() const { return processed_.load(); }
@@ -63,6 +67,7 @@ class PerceptionStage final : public LidarFeed {
   std::array<LidarLoopState, kMaxLidars> state_{};
   std::unique_ptr<std::array<perception::PerceptionEvent, kPerPoll>> events_;
   std::size_t event_count_ = 0;
+  LoopRecorderPort* recorder_ = nullptr;
   std::atomic<bool> stop_{false};
   std::atomic<std::uint64_t> processed_{0};
   std::atomic<std::uint64_t> dropped_{0};

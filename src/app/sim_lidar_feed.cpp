@@ -50,6 +50,7 @@ void SimLidarFeed::poll(double now_s) {
       p.points = scan.count;
       p.valid = valid_points(scan);
       processor_.process(i, scan, request_, p.event);
+      if (recorder_ != nullptr) recorder_->scan(i, scan, request_, p.event);
       ++count_;
     }
   }

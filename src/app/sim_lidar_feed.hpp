@@ -12,6 +12,7 @@
 #include <memory>
 
 #include "app/lidar_set.hpp"
+#include "app/loop_recording.hpp"
 #include "perception/scan_processor.hpp"
 #include "sim/forklift_model.hpp"
 #include "sim/lidar_model.hpp"
@@ -39,6 +40,8 @@ class SimLidarFeed final : public LidarFeed {
   // Test faults: a sensor stops scanning (its scans no longer reach the loop).
   void set_silent(std::size_t slot, bool silent) { silent_[slot] = silent; }
   [[nodiscard]] const sim::LidarModel& model(std::size_t slot) const { return *models_[slot]; }
+  // Every scan and what perception made of it goes to `recorder` too (it must outlive the feed).
+  void record_to(LoopRecorderPort* recorder) { recorder_ = recorder; }
 
  private:
   static constexpr std::size_t kQueue = 16;
@@ -65,6 +68,7 @@ class SimLidarFeed final : public LidarFeed {
   std::array<perception::PerceptionEvent, 8> events_{};
   std::size_t event_count_ = 0;
   std::uint64_t overflow_ = 0;
+  LoopRecorderPort* recorder_ = nullptr;
 };
 
 }  // namespace forklift::app

@@ -1,8 +1,7 @@
 // forkliftctl sim campaign (CONTRACTS.md): Monte-Carlo campaigns of whole missions on virtual time
 // (src/app/campaign), the report JSON on stdout or a folder of figures and pages (--out).
-#include <unistd.h>
-
 #include <fmt/format.h>
+#include <unistd.h>
 
 #include <chrono>
 #include <filesystem>
@@ -43,7 +42,7 @@ void print_progress(int done, int total, int failures, double elapsed_s) {
 void add_campaign_commands(CLI::App& app, CommandRegistry& registry) {
   CLI::App* sim = command_group(app, "sim", "simulated devices");
   struct Options {
-    std::string scenario, controller, out, trace, config;
+    std::string scenario, controller, out, trace, config, record;
     int trials = 200;
     std::uint64_t seed = 1;
     int jobs = 1;
@@ -64,18 +63,23 @@ void add_campaign_commands(CLI::App& app, CommandRegistry& registry) {
       ->check(CLI::Range(1, 1000000));
   cmd->add_option("--seed", o->seed, "campaign seed: trial N's seed is derived from it and N");
   cmd->add_option("--jobs", o->jobs, "trials run in parallel")->check(CLI::Range(1, 256));
-  cmd->add_option("--controller", o->controller, "steering-law or mpc (default: the configuration's)")
+  cmd->add_option("--controller", o->controller,
+                  "steering-law or mpc (default: the configuration's)")
       ->check(CLI::IsMember({"steering-law", "mpc"}));
-  cmd->add_option("--config", o->config, "forkliftd configuration the loop is built from "
-                                         "(default: built-in defaults)");
+  cmd->add_option("--config", o->config,
+                  "forkliftd configuration the loop is built from "
+                  "(default: built-in defaults)");
   cmd->add_option("--trial", o->trial, "run only trial N (with the campaign's --seed)")
       ->check(CLI::NonNegativeNumber);
   cmd->add_option("--trace", o->trace, "with --trial: write a JSON Lines trace (10 Hz)");
+  cmd->add_option("--record", o->record,
+                  "with --trial: record the trial into this directory as forkliftd --record does "
+                  "(for forkliftctl replay)");
   cmd->add_option("--max-trial-s", o->max_trial_s, "virtual time limit of a trial")
       ->check(CLI::PositiveNumber);
   cmd->add_flag("--calibrate", o->calibrate,
-               "calibrate the tine LIDAR first in each trial (forkliftctl calibrate tine-lidar, "
-               "from the trial's start in front of its pallet), then run the mission with it");
+                "calibrate the tine LIDAR first in each trial (forkliftctl calibrate tine-lidar, "
+                "from the trial's start in front of its pallet), then run the mission with it");
   cmd->add_option("--out", o->out, "write report.json, SVG figures, README.md and index.html here");
   cmd->add_flag("--json", o->json, "print the report JSON on stdout");
   registry.on(cmd, [o] {
@@ -106,6 +110,11 @@ void add_campaign_commands(CLI::App& app, CommandRegistry& registry) {
       std::cerr << "forkliftctl: error: --trace needs --trial N\n";
       return 2;
     }
+    if (!o->record.empty() && o->trial < 0) {
+      std::cerr << "forkliftctl: error: --record needs --trial N\n";
+      return 2;
+    }
+    options.trial.record_dir = o->record;
     std::ofstream trace;
     if (!o->trace.empty()) {
       trace.open(o->trace);
@@ -157,8 +166,9 @@ void add_campaign_commands(CLI::App& app, CommandRegistry& registry) {
           summary["lateral_error_m"].is_null()
               ? 0.0
               : 1000.0 * summary["lateral_error_m"]["p95"].get<double>(),
-          summary["heading_error_deg"].is_null() ? 0.0
-                                                 : summary["heading_error_deg"]["p95"].get<double>(),
+          summary["heading_error_deg"].is_null()
+              ? 0.0
+              : summary["heading_error_deg"]["p95"].get<double>(),
           summary["sim_s"].get<double>(), meta.wall_s, o->jobs);
       if (summary.contains("calibration")) {
         const auto& c = summary["calibration"];
@@ -166,9 +176,11 @@ void add_campaign_commands(CLI::App& app, CommandRegistry& registry) {
             "calibration: {} of {} trials calibrated; mounting yaw error p95 {:.3f} deg, after "
             "calibration p95 {:.3f} deg\n",
             c["calibrated"].get<int>(), c["trials"].get<int>(),
-            c["mount_yaw_error_deg"].is_null() ? 0.0 : c["mount_yaw_error_deg"]["p95"].get<double>(),
-            c["residual_yaw_error_deg"].is_null() ? 0.0
-                                                  : c["residual_yaw_error_deg"]["p95"].get<double>());
+            c["mount_yaw_error_deg"].is_null() ? 0.0
+                                               : c["mount_yaw_error_deg"]["p95"].get<double>(),
+            c["residual_yaw_error_deg"].is_null()
+                ? 0.0
+                : c["residual_yaw_error_deg"]["p95"].get<double>());
       }
       for (const auto& f : summary["failures"]) {
         std::cout << "  trial " << f["trial"].get<int>() << " (" << f["scenario"].get<std::string>()

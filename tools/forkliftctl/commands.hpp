@@ -2,7 +2,6 @@
 // How forkliftctl's command groups plug in: each group file adds its subcommands to the CLI11 app
 // and registers what runs when one of them was given. main() parses and runs the one chosen.
 #include <CLI/CLI.hpp>
-
 #include <functional>
 #include <string>
 #include <utility>
@@ -58,5 +57,6 @@ void add_eval_perception_commands(CLI::App& app, CommandRegistry& registry);
 void add_campaign_commands(CLI::App& app, CommandRegistry& registry);
 void add_calibrate_commands(CLI::App& app, CommandRegistry& registry, const Globals& globals);
 void add_demo_commands(CLI::App& app, CommandRegistry& registry, const Globals& globals);
+void add_replay_commands(CLI::App& app, CommandRegistry& registry);
 
 }  // namespace forkliftctl

@@ -29,6 +29,7 @@ int main(int argc, char** argv) {
   forkliftctl::add_campaign_commands(cli, registry);
   forkliftctl::add_calibrate_commands(cli, registry, globals);
   forkliftctl::add_demo_commands(cli, registry, globals);
+  forkliftctl::add_replay_commands(cli, registry);
 
   try {
     cli.parse(argc, argv);

@@ -1,0 +1,2 @@
+file(GLOB RECORD_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+forklift_test(record_test SOURCES ${RECORD_TEST_SOURCES} LIBS forklift_record LABELS unit)
