@@ -46,14 +46,14 @@ struct TrialRecord {
   double start_x_m = 0.0;
   double start_y_m = 0.0;
   double start_yaw_rad = 0.0;
-  double sim_s = 0.0;  // simulated duration of the trial
+  double sim_s = 0.0;                       // simulated duration of the trial
   // Calibration (sim campaign --calibrate): the tine LIDAR's mount was fitted from the truck's
   // own drive in front of the pallet first; its errors against the simulated mounting error.
   bool calibrated = false;
   double calibration_yaw_error_rad = 0.0;
   double calibration_y_error_m = 0.0;
-  double mount_yaw_error_rad = 0.0;         // the simulated mounting error itself (yaw)
-  std::string calibration_failure;          // why the calibration gave nothing usable
+  double mount_yaw_error_rad = 0.0;  // the simulated mounting error itself (yaw)
+  std::string calibration_failure;   // why the calibration gave nothing usable
   std::vector<TrajectoryPoint> trajectory;  // decimated (e.g. every 0.1 s)
 };
 

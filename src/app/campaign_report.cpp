@@ -891,8 +891,8 @@ std::string rerun_command(const json& failure) {
   // controller.
   const std::string controller = str_or(failure, "controller", "");
   return fmt::format(
-      "forkliftctl sim campaign --scenario {} --trial {} --seed {}{} --trace trace.jsonl", scenario,
-      failure.value("trial", -1),
+      "forkliftctl sim campaign --scenario {} --trial {} --seed {}{} --trace trace.jsonl",
+      scenario, failure.value("trial", -1),
       failure.value("campaign_seed", failure.value("seed", std::uint64_t{0})),
       controller.empty() ? std::string() : " --controller " + controller);
 }

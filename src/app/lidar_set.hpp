@@ -5,8 +5,8 @@
 // command-server thread reads each session's status (status_json).
 #include <array>
 #include <memory>
-#include <nlohmann/json.hpp>
 #include <span>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <string_view>
 #include <vector>

@@ -55,7 +55,8 @@ mission::MissionConfig mission_config(const Config& c, const ControlLoopParams& 
   m.tracker.max_steer_rad = std::min(m.tracker.max_steer_rad, p.safety_limits.max_steer_rad);
   m.travel_speed_mps = std::min(c.mission.travel_speed_mps, p.safety_limits.max_speed_mps[0]);
   m.approach_speed_mps = std::min(c.mission.approach_speed_mps, p.safety_limits.max_speed_mps[1]);
-  m.insertion_speed_mps = std::min(c.mission.insertion_speed_mps, p.safety_limits.max_speed_mps[2]);
+  m.insertion_speed_mps =
+      std::min(c.mission.insertion_speed_mps, p.safety_limits.max_speed_mps[2]);
   m.tracker.max_speed_mps = std::min(m.tracker.max_speed_mps, m.approach_speed_mps);
   m.max_lift_mps = std::min(m.max_lift_mps, p.safety_limits.max_lift_mps);
   m.bed_prior.nominal_height_m = c.mission.nominal_bed_height_m;
@@ -63,5 +64,6 @@ mission::MissionConfig mission_config(const Config& c, const ControlLoopParams& 
   m.scan_plane_below_tine_top_m = -p.mounts[kTineLidar].z_m;
   return m;
 }
+
 
 }  // namespace forklift::app

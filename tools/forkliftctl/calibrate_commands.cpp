@@ -86,15 +86,13 @@ void add_calibrate_commands(CLI::App& app, CommandRegistry& registry, const Glob
       if (state == "done" || state == "failed" || state == "aborted") break;
       if (std::chrono::steady_clock::now() > deadline) {
         (void)forklift::app::send_request(globals.socket, {{"cmd", "abort"}});
-        std::cerr << "forkliftctl: calibration timed out after " << o->timeout_s
-                  << " s (aborted)\n";
+        std::cerr << "forkliftctl: calibration timed out after " << o->timeout_s << " s (aborted)\n";
         return 1;
       }
     }
     if (m.value("state", "") != "done" || !m.contains("calibration")) {
       std::cerr << "forkliftctl: calibration failed: "
-                << (m.contains("failure") ? m["failure"].value("reason", "?")
-                                          : m.value("state", ""))
+                << (m.contains("failure") ? m["failure"].value("reason", "?") : m.value("state", ""))
                 << '\n';
       return 1;
     }

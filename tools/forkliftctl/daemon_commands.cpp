@@ -126,7 +126,8 @@ void add_daemon_commands(CLI::App& app, CommandRegistry& registry, const Globals
   };
   add_directive("pickup", "--from", "pick up the pallet in a volume of interest");
   add_directive("place", "--on", "set the carried pallet down in a volume of interest");
-  auto* abort = app.add_subcommand("abort", "end the mission: controlled stop, tines kept still");
+  auto* abort = app.add_subcommand(
+      "abort", "end the mission: controlled stop, tines kept still");
   registry.on(abort, [&globals] { return command(globals.socket, {{"cmd", "abort"}}); });
 
   auto* stop = app.add_subcommand("stop", "stop every motion now (the truck brakes and holds)");

@@ -39,13 +39,10 @@ bool parse_voi(const std::string& text, std::array<double, 3>& v) {
 // there is one), carrying or not, the two VOIs and where the pallet ended.
 std::string trajectory_svg(const std::vector<Sample>& samples, const std::array<double, 3>& pick,
                            const std::array<double, 3>& place, const json& pallet_end) {
-  double x0 = std::min(pick[0] - pick[2], place[0] - place[2]),
-         x1 = std::max(pick[0] + pick[2], place[0] + place[2]);
-  double y0 = std::min(pick[1] - pick[2], place[1] - place[2]),
-         y1 = std::max(pick[1] + pick[2], place[1] + place[2]);
+  double x0 = std::min(pick[0] - pick[2], place[0] - place[2]), x1 = std::max(pick[0] + pick[2], place[0] + place[2]);
+  double y0 = std::min(pick[1] - pick[2], place[1] - place[2]), y1 = std::max(pick[1] + pick[2], place[1] + place[2]);
   for (const Sample& s : samples) {
-    x0 = std::min(x0, s.x_m), x1 = std::max(x1, s.x_m), y0 = std::min(y0, s.y_m),
-    y1 = std::max(y1, s.y_m);
+    x0 = std::min(x0, s.x_m), x1 = std::max(x1, s.x_m), y0 = std::min(y0, s.y_m), y1 = std::max(y1, s.y_m);
   }
   x0 -= 1.0, x1 += 1.0, y0 -= 1.0, y1 += 1.0;
   const double scale = 700.0 / std::max(x1 - x0, y1 - y0);
@@ -58,14 +55,12 @@ std::string trajectory_svg(const std::vector<Sample>& samples, const std::array<
       "truck bed, set down on the ground (site frame, 1 m grid)</text>\n",
       80.0 + (x1 - x0) * scale, 80.0 + (y1 - y0) * scale);
   for (double gx = std::ceil(x0); gx <= x1; gx += 1.0) {
-    out += fmt::format(
-        "<line x1=\"{0:.1f}\" y1=\"{1:.1f}\" x2=\"{0:.1f}\" y2=\"{2:.1f}\" stroke=\"#eee\"/>\n",
-        px(gx), py(y0), py(y1));
+    out += fmt::format("<line x1=\"{0:.1f}\" y1=\"{1:.1f}\" x2=\"{0:.1f}\" y2=\"{2:.1f}\" stroke=\"#eee\"/>\n",
+                       px(gx), py(y0), py(y1));
   }
   for (double gy = std::ceil(y0); gy <= y1; gy += 1.0) {
-    out += fmt::format(
-        "<line x1=\"{1:.1f}\" y1=\"{0:.1f}\" x2=\"{2:.1f}\" y2=\"{0:.1f}\" stroke=\"#eee\"/>\n",
-        py(gy), px(x0), px(x1));
+    out += fmt::format("<line x1=\"{1:.1f}\" y1=\"{0:.1f}\" x2=\"{2:.1f}\" y2=\"{0:.1f}\" stroke=\"#eee\"/>\n",
+                       py(gy), px(x0), px(x1));
   }
   const auto circle = [&](const std::array<double, 3>& v, const char* colour, const char* label) {
     out += fmt::format(
@@ -82,10 +77,9 @@ std::string trajectory_svg(const std::vector<Sample>& samples, const std::array<
     bool carrying = !samples.empty() && samples.front().carrying;
     const auto flush = [&] {
       if (points.empty()) return;
-      out += fmt::format(
-          "<polyline fill=\"none\" stroke=\"{}\" stroke-width=\"{}\" {} points=\"{}\"/>\n",
-          carrying ? "#1f77b4" : "#555", pass == 0 ? 2 : 1,
-          pass == 0 ? "" : "stroke-dasharray=\"2 3\"", points);
+      out += fmt::format("<polyline fill=\"none\" stroke=\"{}\" stroke-width=\"{}\" {} points=\"{}\"/>\n",
+                         carrying ? "#1f77b4" : "#555", pass == 0 ? 2 : 1,
+                         pass == 0 ? "" : "stroke-dasharray=\"2 3\"", points);
       points.clear();
     };
     for (const Sample& s : samples) {
@@ -100,11 +94,10 @@ std::string trajectory_svg(const std::vector<Sample>& samples, const std::array<
     flush();
   }
   if (pallet_end.is_object()) {
-    out += fmt::format(
-        "<rect x=\"{:.1f}\" y=\"{:.1f}\" width=\"8\" height=\"8\" fill=\"#ff7f0e\"/>"
-        "<text x=\"{:.1f}\" y=\"{:.1f}\">pallet (truth)</text>\n",
-        px(pallet_end["x_m"].get<double>()) - 4, py(pallet_end["y_m"].get<double>()) - 4,
-        px(pallet_end["x_m"].get<double>()) + 8, py(pallet_end["y_m"].get<double>()) + 14);
+    out += fmt::format("<rect x=\"{:.1f}\" y=\"{:.1f}\" width=\"8\" height=\"8\" fill=\"#ff7f0e\"/>"
+                       "<text x=\"{:.1f}\" y=\"{:.1f}\">pallet (truth)</text>\n",
+                       px(pallet_end["x_m"].get<double>()) - 4, py(pallet_end["y_m"].get<double>()) - 4,
+                       px(pallet_end["x_m"].get<double>()) + 8, py(pallet_end["y_m"].get<double>()) + 14);
   }
   out += "<text x=\"40\" y=\"" + fmt::format("{:.0f}", 60.0 + (y1 - y0) * scale) +
          "\">grey: empty, blue: carrying; solid: the truck's odometry (tine heel), dotted: the "
@@ -125,9 +118,8 @@ void add_demo_commands(CLI::App& app, CommandRegistry& registry, const Globals& 
   };
   auto o = std::make_shared<Options>();
   auto* cmd = app.add_subcommand(
-      "demo",
-      "the main job on a running forkliftd: a pick-up, then a place, with progress, a "
-      "summary and the trajectory SVG");
+      "demo", "the main job on a running forkliftd: a pick-up, then a place, with progress, a "
+              "summary and the trajectory SVG");
   cmd->add_option("--pickup-voi", o->pick_voi, "X,Y,R of the pallet to pick up (site frame)");
   cmd->add_option("--pickup-from", o->pick_from, "ground or truck")
       ->check(CLI::IsMember({"ground", "truck"}));
@@ -143,9 +135,7 @@ void add_demo_commands(CLI::App& app, CommandRegistry& registry, const Globals& 
       return 2;
     }
     const auto started = Clock::now();
-    const auto since = [&] {
-      return std::chrono::duration<double>(Clock::now() - started).count();
-    };
+    const auto since = [&] { return std::chrono::duration<double>(Clock::now() - started).count(); };
     // Wait for the daemon to engage the truck.
     for (;;) {
       const json s = forklift::app::send_request(globals.socket, {{"cmd", "status"}});
@@ -176,8 +166,8 @@ void add_demo_commands(CLI::App& app, CommandRegistry& registry, const Globals& 
         return 1;
       }
       const double leg_start = since();
-      std::cout << fmt::format("[{:5.1f} s] {} {} VOI ({:.1f}, {:.1f}) r {:.1f}\n", since(),
-                               leg.cmd, leg.support, leg.voi[0], leg.voi[1], leg.voi[2]);
+      std::cout << fmt::format("[{:5.1f} s] {} {} VOI ({:.1f}, {:.1f}) r {:.1f}\n", since(), leg.cmd,
+                               leg.support, leg.voi[0], leg.voi[1], leg.voi[2]);
       std::string last;
       std::uint32_t missions = 0;
       for (;;) {
@@ -194,8 +184,7 @@ void add_demo_commands(CLI::App& app, CommandRegistry& registry, const Globals& 
                            m.value("carrying", false)});
         if (missions == 0) missions = m.value("missions", 0u);
         const std::string state = m.value("state", "");
-        const std::string line =
-            state + (m.value("phase", "").empty() ? "" : " " + m.value("phase", ""));
+        const std::string line = state + (m.value("phase", "").empty() ? "" : " " + m.value("phase", ""));
         if (line != last) {
           std::cout << fmt::format("[{:5.1f} s]   {}\n", since(), line);
           last = line;
@@ -225,12 +214,12 @@ void add_demo_commands(CLI::App& app, CommandRegistry& registry, const Globals& 
       std::cout << fmt::format("  {:<7} {:5.1f} s\n", what, seconds);
     }
     const json& odo = last_status["vehicle"]["odometry"];
-    std::cout << fmt::format(
-        "  driven  {:.1f} m (odometry), loop {} cycles, {} overruns, {} loop "
-        "allocations\n",
-        odo["distance_m"].get<double>(), last_status["loop"].value("cycles", 0),
-        last_status["loop"].value("overruns", 0),
-        last_status["loop"].value("loop_heap_allocations", 0));
+    std::cout << fmt::format("  driven  {:.1f} m (odometry), loop {} cycles, {} overruns, {} loop "
+                             "allocations\n",
+                             odo["distance_m"].get<double>(),
+                             last_status["loop"].value("cycles", 0),
+                             last_status["loop"].value("overruns", 0),
+                             last_status["loop"].value("loop_heap_allocations", 0));
     if (m.contains("set_down_target")) {
       const json& t = m["set_down_target"];
       std::cout << fmt::format("  aimed   pallet face at ({:+.3f}, {:+.3f}) m, yaw {:+.1f} deg\n",

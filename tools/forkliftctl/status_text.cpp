@@ -69,11 +69,10 @@ std::string status_text(const nlohmann::json& s) {
     }
     if (m.contains("truck_bed")) {
       const auto& b = m["truck_bed"];
-      out += fmt::format(
-          "          truck bed height {:.3f} m (sigma {:.1f} mm)  edge {:.3f} m  yaw "
-          "{:+.2f} deg\n",
-          num(b, "height_m"), 1000.0 * num(b, "height_sigma_m"), num(b, "edge_m"),
-          num(b, "yaw_deg"));
+      out += fmt::format("          truck bed height {:.3f} m (sigma {:.1f} mm)  edge {:.3f} m  yaw "
+                         "{:+.2f} deg\n",
+                         num(b, "height_m"), 1000.0 * num(b, "height_sigma_m"), num(b, "edge_m"),
+                         num(b, "yaw_deg"));
     }
   }
   out += fmt::format(
