@@ -257,8 +257,12 @@ TrialRecord run_one(const sim::Scenario& scenario, int index, std::uint64_t seed
   std::unique_ptr<RecordingCanBus> recorded_bus;
   // The calibration pass of a --calibrate trial is not recorded: the recording is the mission.
   if (!options.record_dir.empty() && !setup.calibration_pass) {
+    RecorderLimits limits;
+    limits.segment_bytes = options.record_segment_bytes;
+    limits.total_bytes = options.record_total_bytes;
     recorder = std::make_unique<Recorder>(
-        options.record_dir, recording_start(options.config, params, rec.controller, "lock-step"));
+        options.record_dir, recording_start(options.config, params, rec.controller, "lock-step"),
+        limits);
     recorded_bus = std::make_unique<RecordingCanBus>(*daemon_ep, *recorder, clock);
   }
   vehicle::VehicleLink link(recorded_bus ? static_cast<hal::CanBus&>(*recorded_bus) : *daemon_ep);

@@ -33,6 +33,8 @@ struct TrialOptions {
   // Record the trial as forkliftd --record does into this directory (docs/recording.md), for
   // forkliftctl replay. Empty: no recording.
   std::string record_dir;
+  std::uint64_t record_segment_bytes = 64ULL << 20;  // RecorderLimits of that recording
+  std::uint64_t record_total_bytes = 1ULL << 30;
 };
 
 // A calibration run on its own: the calibrated tine mount, or nullopt with `failure` set.

@@ -64,6 +64,12 @@ class ScanStream {
     }
   }
   [[nodiscard]] bool ended() const { return ended_; }
+  // The sequence number of the run's oldest scan still in the files (0: none was rotated away);
+  // nullopt when the files hold none of this run.
+  std::optional<std::uint64_t> first_seq() {
+    if (!have_ && !advance()) return std::nullopt;
+    return seq_;
+  }
 
  private:
   // The next frame of this run into payload_ / seq_.
@@ -183,63 +189,81 @@ json start_line_of(const std::string& path) {
   return j;
 }
 
-// The loop files' lines of the newest run in DIR, in order (the start line first); a line that
-// does not parse is counted (a torn last line after a power cut is the expected case).
-std::vector<json> read_lines(const std::string& dir, ReplayReport& report) {
-  const std::vector<std::string> paths = record::list_segments(dir, "loop", ".jsonl");
-  if (paths.empty()) throw std::runtime_error(dir + ": no loop-*.jsonl file: not a recording");
-  const json newest = start_line_of(paths.back());
-  if (newest.is_discarded()) {
-    throw std::runtime_error(paths.back() + " does not begin with a start line");
-  }
-  const std::uint64_t run = newest.value("run", std::uint64_t{0});
-  std::vector<json> lines{newest};
-  std::uint64_t other_runs = 0;
-  std::uint64_t last_other = 0;
-  for (const std::string& path : paths) {
-    const json start = start_line_of(path);
-    if (start.is_discarded()) {
-      report.notes.push_back(path + ": no start line; not read");
-      continue;
+// The loop files' lines of the newest run in DIR, in order, one line in memory at a time; a line
+// that does not parse is counted (a torn last line after a power cut is the expected case).
+class LoopLines {
+ public:
+  LoopLines(const std::string& dir, ReplayReport& report) : report_(report) {
+    const std::vector<std::string> paths = record::list_segments(dir, "loop", ".jsonl");
+    if (paths.empty()) throw std::runtime_error(dir + ": no loop-*.jsonl file: not a recording");
+    start_ = start_line_of(paths.back());
+    if (start_.is_discarded()) {
+      throw std::runtime_error(paths.back() + " does not begin with a start line");
     }
-    if (start.value("run", std::uint64_t{0}) != run) {
-      const std::uint64_t r = start.value("run", std::uint64_t{0});
-      if (r != last_other) ++other_runs;
-      last_other = r;
-      continue;
-    }
-    std::ifstream in(path);
-    std::string text;
-    (void)std::getline(in, text);  // the start line, taken above
-    while (std::getline(in, text)) {
-      const bool complete = !in.eof();  // the last line of a cut file has no newline
-      json j = json::parse(text, nullptr, false);
-      if (j.is_discarded() || !j.is_object() || !j.contains("t")) {
-        if (complete) {
-          ++report.unreadable_lines;
-        } else {
-          report.torn_tail_bytes += text.size();
-        }
+    const std::uint64_t run = start_.value("run", std::uint64_t{0});
+    std::uint64_t other_runs = 0;
+    std::uint64_t last_other = 0;
+    for (const std::string& path : paths) {
+      const json start = start_line_of(path);
+      if (start.is_discarded()) {
+        report.notes.push_back(path + ": no start line; not read");
         continue;
       }
-      lines.push_back(std::move(j));
+      const std::uint64_t r = start.value("run", std::uint64_t{0});
+      if (r == run) {
+        paths_.push_back(path);
+        continue;
+      }
+      if (r != last_other) ++other_runs;
+      last_other = r;
+    }
+    if (other_runs > 0) {
+      report.notes.push_back(fmt::format(
+          "{} older run(s) of the daemon in this directory were not replayed (only the newest)",
+          other_runs));
     }
   }
-  if (other_runs > 0) {
-    report.notes.push_back(fmt::format(
-        "{} older run(s) of the daemon in this directory were not replayed (only the newest)",
-        other_runs));
+
+  [[nodiscard]] const json& start() const { return start_; }
+
+  // The next line after the start line; false at the end of the run's last file.
+  bool next(json& out) {
+    for (;;) {
+      if (!in_.is_open() || !std::getline(in_, text_)) {
+        if (file_ >= paths_.size()) return false;
+        in_.close();
+        in_.clear();
+        in_.open(paths_[file_++]);
+        if (!in_ || !std::getline(in_, text_)) continue;  // each file's start line
+        continue;
+      }
+      const bool complete = !in_.eof();  // the last line of a cut file has no newline
+      out = json::parse(text_, nullptr, false);
+      if (!out.is_discarded() && out.is_object() && out.contains("t")) return true;
+      if (complete) {
+        ++report_.unreadable_lines;
+      } else {
+        report_.torn_tail_bytes += text_.size();
+      }
+    }
   }
-  return lines;
-}
+
+ private:
+  ReplayReport& report_;
+  json start_;
+  std::vector<std::string> paths_;
+  std::size_t file_ = 0;
+  std::ifstream in_;
+  std::string text_;
+};
 
 }  // namespace
 
 ReplayReport replay_recording(const std::string& dir, std::size_t max_listed) {
   const auto wall0 = std::chrono::steady_clock::now();
   ReplayReport report;
-  const std::vector<json> lines = read_lines(dir, report);
-  const RecordingStart start = start_from_json(lines.front());
+  LoopLines lines(dir, report);
+  const RecordingStart start = start_from_json(lines.start());
   report.source = start.source;
 
   perception::ScanProcessorConfig processor_config;
@@ -258,13 +282,13 @@ ReplayReport replay_recording(const std::string& dir, std::size_t max_listed) {
   // all) is built up from there. A run whose beginning rotation has deleted is replayed for
   // perception alone.
   std::optional<bool> decisions;
+  const std::optional<std::uint64_t> first_scan = scans.first_seq();
   std::uint64_t scans_gone = 0;
   bool first_tick = true;
   double first_s = 0.0;
   double last_s = 0.0;
 
-  for (std::size_t i = 1; i < lines.size(); ++i) {
-    const json& line = lines[i];
+  for (json line; lines.next(line);) {
     const std::string& t = line.at("t").get_ref<const std::string&>();
     if (t == "scan") {
       std::size_t slot = 0;
@@ -298,12 +322,13 @@ ReplayReport replay_recording(const std::string& dir, std::size_t max_listed) {
     } else if (t == "cycle") {
       const CycleRecord r = cycle_from_json(line);
       if (!decisions) {
-        decisions = r.cycle == 0;
+        decisions = r.cycle == 0 && first_scan.value_or(0) == 0;
+        report.decisions_compared = *decisions;
         if (!*decisions) {
           report.notes.push_back(fmt::format(
-              "the run's beginning is no longer in the directory (the first tick kept is {}): "
-              "detections are compared, decisions are not",
-              r.cycle));
+              "the run's beginning is no longer in the directory (the first tick kept is {}, the "
+              "first scan {}): detections are compared, decisions are not",
+              r.cycle, first_scan.value_or(0)));
         }
       }
       if (first_tick) first_s = r.now_s;
@@ -404,6 +429,7 @@ json replay_report_to_json(const ReplayReport& r) {
   }
   return {{"source", r.source},
           {"identical", r.identical()},
+          {"decisions_compared", r.decisions_compared},
           {"cycles", r.cycles},
           {"scans", r.scans},
           {"detections", r.detections},

@@ -37,6 +37,8 @@ struct ReplayReport {
   std::size_t torn_tail_bytes = 0;
   std::uint64_t unreadable_lines = 0;
   std::vector<std::string> notes;
+  // False when the run's beginning was rotated away: only detections could be compared.
+  bool decisions_compared = true;
   [[nodiscard]] bool identical() const {
     return detection_differences == 0 && decision_differences == 0 && missing_scans == 0;
   }

@@ -334,6 +334,52 @@ TEST_F(DaemonProcess, ReadsThreeSimulatedLidarsOverTcp) {
   });
 }
 
+// forkliftd --record through its [record] table (a path relative to the configuration file):
+// a jog, a pickup directive and an abort go into the recording while the loop allocates nothing,
+// and forkliftctl replay re-runs it with every detection and decision as recorded.
+TEST_F(DaemonProcess, RecordsARunThatReplaysIdentically) {
+  const fs::path config = sim_config();
+  std::ofstream(config, std::ios::app)
+      << "\n[record]\ndir = \"rec\"\nsegment_mb = 4\ntotal_mb = 256\n";
+  start_daemon(config, "6s");
+  const json active = wait_for([](const json& s) { return s["vehicle"]["mode"] == "ACTIVE"; }, 3.0);
+  ASSERT_EQ(active["vehicle"]["mode"], "ACTIVE") << evidence(active);
+  ASSERT_EQ(ctl("jog --speed 0.2 --steer 0 --for 0.5").exit_code, 0);
+  std::this_thread::sleep_for(std::chrono::milliseconds(1000));
+  const ProcessResult pickup = ctl("pickup --from ground --voi 6.0,0.4,1.0");
+  ASSERT_EQ(pickup.exit_code, 0) << pickup.err;
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+  ASSERT_EQ(ctl("abort").exit_code, 0);
+  const json s = status();
+  ASSERT_TRUE(s.contains("recording")) << s.dump();
+  EXPECT_EQ(s["recording"]["dir"], (dir_ / "rec").string());
+  EXPECT_GT(s["recording"]["cycles"].get<long>(), 100);
+  EXPECT_GT(s["recording"]["scans"].get<long>(), 100);
+  EXPECT_EQ(wait_daemon(), 0) << slurp(dir_ / "daemon.log");
+  const json stats = json::parse(slurp(dir_ / "stats.json"));
+  EXPECT_EQ(stats["loop_heap_allocations"], 0);
+
+  const ProcessResult replay =
+      run(std::string(FORKLIFTCTL_BIN) + " replay --json " + (dir_ / "rec").string());
+  EXPECT_EQ(replay.exit_code, 0) << replay.out << replay.err;
+  const json r = json::parse(replay.out);
+  EXPECT_EQ(r["identical"], true) << r.dump(2);
+  EXPECT_EQ(r["decisions_compared"], true);
+  EXPECT_EQ(r["source"], "forkliftd");
+  EXPECT_EQ(r["missions_started"], 1);
+  EXPECT_GE(r["mission_calls"].get<long>(), 2);  // the directive and the abort
+  EXPECT_GT(r["cycles"].get<long>(), 300);
+  EXPECT_GT(r["scans"].get<long>(), 300);
+  EXPECT_EQ(r["missing_scans"], 0);
+  // The CAN log is candump's format with the protocol's counters and CRCs intact.
+  const ProcessResult check = run(std::string(FORKLIFTCTL_BIN) + " can check --log " +
+                                  (dir_ / "rec" / "can-000001.log").string());
+  EXPECT_EQ(check.exit_code, 0) << check.out;
+  EXPECT_NE(check.out.find("clean"), std::string::npos) << check.out;
+  // The loop file names the operator's commands too.
+  EXPECT_NE(slurp(dir_ / "rec" / "loop-000001.jsonl").find("\"kind\":\"jog\""), std::string::npos);
+}
+
 TEST_F(DaemonProcess, JogMovesTheSimulatedTruck) {
   retry_if_starved([&] {
     start_daemon(sim_config(), "20s");

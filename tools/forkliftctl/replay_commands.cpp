@@ -57,7 +57,12 @@ void add_replay_commands(CLI::App& app, CommandRegistry& registry) {
       std::cout << fmt::format("{} at {}:\n  recorded {}\n  replayed {}\n", d.kind, d.cycle,
                                d.recorded.dump(), d.replayed.dump());
     }
-    std::cout << (r.identical() ? "identical\n" : "DIFFERENT\n");
+    if (!r.identical()) {
+      std::cout << "DIFFERENT\n";
+    } else {
+      std::cout << (r.decisions_compared ? "identical\n"
+                                         : "identical detections (decisions not compared)\n");
+    }
     return r.identical() ? 0 : 1;
   });
 }
