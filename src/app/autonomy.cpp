@@ -13,7 +13,9 @@ Autonomy::Autonomy(const AutonomyParams& params)
 }
 
 void Autonomy::update_odometry(const vehicle::VehicleFeedback& fb) {
-  if (fb.wheel_rx_s <= last_wheel_rx_s_) return;
+  if (fb.wheel_rx_s <= last_wheel_rx_s_) {
+    return;
+  }
   estimation::OdometrySample sample;
   sample.stamp_s = fb.wheel_rx_s;
   sample.speed_mps = fb.wheel.speed_mps;
@@ -86,7 +88,9 @@ void Autonomy::observe(double now_s, const vehicle::VehicleFeedback& feedback,
   feedback_ = feedback;
   update_odometry(feedback);
   place_detections(events);
-  if (std::abs(feedback.wheel.speed_mps) > kStillMps) still_since_s_ = now_s;
+  if (std::abs(feedback.wheel.speed_mps) > kStillMps) {
+    still_since_s_ = now_s;
+  }
 }
 
 const mission::MissionOutputs& Autonomy::step_mission(const MissionTickInputs& in) {

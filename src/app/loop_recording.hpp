@@ -72,7 +72,12 @@ struct MissionCall {
 // Allocation-free, non-blocking sinks (a full ring drops and counts; it never waits).
 class LoopRecorderPort {
  public:
+  LoopRecorderPort() = default;
   virtual ~LoopRecorderPort() = default;
+  LoopRecorderPort(const LoopRecorderPort&) = delete;
+  LoopRecorderPort& operator=(const LoopRecorderPort&) = delete;
+  LoopRecorderPort(LoopRecorderPort&&) = delete;
+  LoopRecorderPort& operator=(LoopRecorderPort&&) = delete;
   // Loop thread.
   virtual void cycle(const CycleRecord& record) = 0;
   virtual void mission_call(const MissionCall& call) = 0;

@@ -2,11 +2,11 @@
 
 #include <fmt/format.h>
 #include <sys/stat.h>
-#include <time.h>
 
 #include <cerrno>
 #include <chrono>
 #include <cstring>
+#include <ctime>
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
@@ -54,7 +54,9 @@ RecordingStart recording_start(const Config& config, const ControlLoopParams& pa
   start.config_path = config.path;
   if (!config.path.empty()) {
     std::ifstream in(config.path);
-    if (!in) throw std::runtime_error("cannot read " + config.path + " for the recording");
+    if (!in) {
+      throw std::runtime_error("cannot read " + config.path + " for the recording");
+    }
     std::ostringstream text;
     text << in.rdbuf();
     start.config_text = text.str();
@@ -93,9 +95,9 @@ Recorder::Recorder(const std::string& dir, const RecordingStart& start,
                                                  limits.total_bytes);
   loop_ = std::make_unique<record::SegmentWriter>(dir, "loop", ".jsonl", start_line,
                                                   limits.segment_bytes, limits.total_bytes);
-  cycles_out_.reserve(256);
-  buffer_.reserve(64 * 1024);
-  frame_.reserve(64 * 1024);
+  cycles_out_.reserve(256);  // the tick ring's size: one pass takes at most that many
+  buffer_.reserve(std::size_t{64} * 1024);
+  frame_.reserve(std::size_t{64} * 1024);
 }
 
 Recorder::~Recorder() {
@@ -109,7 +111,9 @@ void Recorder::start() {
 
 void Recorder::stop() {
   stop_.store(true);
-  if (thread_.joinable()) thread_.join();
+  if (thread_.joinable()) {
+    thread_.join();
+  }
   write_pending();
   sync_all();
 }
@@ -166,7 +170,9 @@ void Recorder::can_frame(const hal::CanFrame& frame, bool /*sent*/, double stamp
 void Recorder::write_line(const nlohmann::json& line) {
   text_ = line.dump();
   text_ += '\n';
-  if (!loop_->append(bytes_of(text_)).ok()) write_errors_.fetch_add(1);
+  if (!loop_->append(bytes_of(text_)).ok()) {
+    write_errors_.fetch_add(1);
+  }
   bytes_.fetch_add(text_.size());
 }
 
@@ -185,12 +191,18 @@ void Recorder::write_pending() {
     // also when rotation has taken a different number of old scans and lines away.
     buffer_.clear();
     const std::uint64_t seq = scan_seq_++;
-    for (int b = 0; b < 8; ++b) buffer_.push_back(static_cast<std::uint8_t>(run_ >> (8 * b)));
-    for (int b = 0; b < 8; ++b) buffer_.push_back(static_cast<std::uint8_t>(seq >> (8 * b)));
+    for (int b = 0; b < 8; ++b) {
+      buffer_.push_back(static_cast<std::uint8_t>(run_ >> (8 * b)));
+    }
+    for (int b = 0; b < 8; ++b) {
+      buffer_.push_back(static_cast<std::uint8_t>(seq >> (8 * b)));
+    }
     record::encode_scan(r.slot, r.scan, buffer_);
     frame_.clear();
     record::append_frame(frame_, buffer_);
-    if (!scans_->append(frame_).ok()) write_errors_.fetch_add(1);
+    if (!scans_->append(frame_).ok()) {
+      write_errors_.fetch_add(1);
+    }
     bytes_.fetch_add(frame_.size());
     write_line({{"t", "scan"},
                 {"seq", seq},
@@ -204,12 +216,16 @@ void Recorder::write_pending() {
   while (rings_->can.try_pop(c)) {
     text_ = candump_line(c.frame, c.stamp_s, "can0");
     text_ += '\n';
-    if (!can_->append(bytes_of(text_)).ok()) write_errors_.fetch_add(1);
+    if (!can_->append(bytes_of(text_)).ok()) {
+      write_errors_.fetch_add(1);
+    }
     bytes_.fetch_add(text_.size());
     can_written_.fetch_add(1);
   }
   MissionCall call;
-  while (rings_->calls.try_pop(call)) write_line(mission_call_to_json(call));
+  while (rings_->calls.try_pop(call)) {
+    write_line(mission_call_to_json(call));
+  }
   Command command;
   while (rings_->commands.try_pop(command)) {
     write_line(operator_command_to_json(command.cycle, command.now_s, command.command));
@@ -245,7 +261,9 @@ void Recorder::write_pending() {
 
 void Recorder::sync_all() {
   for (record::SegmentWriter* w : {scans_.get(), can_.get(), loop_.get()}) {
-    if (!w->sync().ok()) write_errors_.fetch_add(1);
+    if (!w->sync().ok()) {
+      write_errors_.fetch_add(1);
+    }
   }
 }
 
@@ -270,7 +288,9 @@ nlohmann::json recorder_status_json(const Recorder& recorder) {
 
 Result<void> RecordingCanBus::send(const hal::CanFrame& frame) {
   const Result<void> r = inner_.send(frame);
-  if (r.ok()) recorder_.can_frame(frame, true, clock_.now());
+  if (r.ok()) {
+    recorder_.can_frame(frame, true, clock_.now());
+  }
   return r;
 }
 

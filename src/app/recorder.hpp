@@ -51,6 +51,8 @@ class Recorder final : public LoopRecorderPort {
   ~Recorder() override;
   Recorder(const Recorder&) = delete;
   Recorder& operator=(const Recorder&) = delete;
+  Recorder(Recorder&&) = delete;
+  Recorder& operator=(Recorder&&) = delete;
 
   // The writer thread. stop() writes out everything queued, syncs and joins.
   void start();

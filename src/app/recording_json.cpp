@@ -78,9 +78,15 @@ const char* action_name(mission::Action a) {
 }
 
 mission::Action action_from(const std::string& s) {
-  if (s == "place") return mission::Action::kPlace;
-  if (s == "calibrate") return mission::Action::kCalibrate;
-  if (s == "pickup") return mission::Action::kPickup;
+  if (s == "place") {
+    return mission::Action::kPlace;
+  }
+  if (s == "calibrate") {
+    return mission::Action::kCalibrate;
+  }
+  if (s == "pickup") {
+    return mission::Action::kPickup;
+  }
   throw std::runtime_error("unknown mission action '" + s + "'");
 }
 
@@ -98,7 +104,9 @@ json plan_request_json(const control::ApproachRequest& r) {
 
 json start_to_json(const RecordingStart& s) {
   json mounts = json::array();
-  for (const geometry::Mount& m : s.mounts) mounts.push_back(mount_json(m));
+  for (const geometry::Mount& m : s.mounts) {
+    mounts.push_back(mount_json(m));
+  }
   return {{"t", "start"},
           {"layout", 1},
           {"run", s.run},
@@ -121,7 +129,9 @@ RecordingStart start_from_json(const json& j) {
   s.config_path = j.at("config_path").get<std::string>();
   s.config_text = j.at("config_text").get<std::string>();
   s.initial_pose = pose_from(j.at("initial_pose"));
-  for (std::size_t i = 0; i < kMaxLidars; ++i) s.mounts[i] = mount_from(j.at("mounts").at(i));
+  for (std::size_t i = 0; i < kMaxLidars; ++i) {
+    s.mounts[i] = mount_from(j.at("mounts").at(i));
+  }
   s.controller = j.at("controller").get<std::string>();
   return s;
 }
@@ -234,9 +244,15 @@ json cycle_to_json(const CycleRecord& r) {
             {"sent",
              {r.sent.heartbeat.enable, r.sent.drive.speed_mps, r.sent.drive.brake_ratio,
               r.sent.steering.angle_rad, r.sent.mast.lift_velocity_mps}}};
-  if (r.plan_requested) j["plan_request"] = plan_request_json(r.plan_request);
-  if (r.calibration_requested) j["calibration_requested"] = true;
-  if (r.pallet_estimate) j["pallet"] = pose_json(r.pallet);
+  if (r.plan_requested) {
+    j["plan_request"] = plan_request_json(r.plan_request);
+  }
+  if (r.calibration_requested) {
+    j["calibration_requested"] = true;
+  }
+  if (r.pallet_estimate) {
+    j["pallet"] = pose_json(r.pallet);
+  }
   return j;
 }
 
@@ -265,7 +281,9 @@ json decisions_of(const json& cycle) {
   for (const char* key :
        {"state", "phase", "failure", "missions", "active", "heartbeat_s", "setpoint", "perception",
         "odometry", "plan_request", "calibration_requested", "pallet"}) {
-    if (cycle.contains(key)) d[key] = cycle.at(key);
+    if (cycle.contains(key)) {
+      d[key] = cycle.at(key);
+    }
   }
   return d;
 }
@@ -291,8 +309,9 @@ MissionCall mission_call_from_json(const json& j) {
   c.cycle = j.at("cycle").get<std::uint64_t>();
   c.now_s = j.at("now_s").get<double>();
   const std::string kind = j.at("kind").get<std::string>();
-  if (kind != "start" && kind != "abort")
+  if (kind != "start" && kind != "abort") {
     throw std::runtime_error("unknown call kind '" + kind + "'");
+  }
   c.kind = kind == "start" ? MissionCall::Kind::kStart : MissionCall::Kind::kAbort;
   c.accepted = j.at("accepted").get<bool>();
   if (c.kind == MissionCall::Kind::kStart) {
@@ -319,8 +338,12 @@ json operator_command_to_json(std::uint64_t cycle, double now_s,
     j["mode"] = static_cast<int>(c.mode);
     j["duration_s"] = c.duration_s;
   } else if (c.kind == control::OperatorCommand::Kind::kMast) {
-    if (c.has_lift) j["lift_mps"] = c.lift_mps;
-    if (c.has_tilt) j["tilt_rad"] = c.tilt_rad;
+    if (c.has_lift) {
+      j["lift_mps"] = c.lift_mps;
+    }
+    if (c.has_tilt) {
+      j["tilt_rad"] = c.tilt_rad;
+    }
     j["duration_s"] = c.duration_s;
   }
   return j;

@@ -28,13 +28,17 @@ using nlohmann::json;
 
 std::vector<std::uint8_t> read_file(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
-  if (!in) throw std::runtime_error("cannot read " + path);
+  if (!in) {
+    throw std::runtime_error("cannot read " + path);
+  }
   return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
 }
 
 std::uint64_t le64(std::span<const std::uint8_t> b) {
   std::uint64_t v = 0;
-  for (int i = 7; i >= 0; --i) v = (v << 8) | b[static_cast<std::size_t>(i)];
+  for (int i = 7; i >= 0; --i) {
+    v = (v << 8) | b[static_cast<std::size_t>(i)];
+  }
   return v;
 }
 
@@ -49,10 +53,16 @@ class ScanStream {
   // hold it: rotated away (older than the oldest kept), dropped, or after the end (a cut).
   bool find(std::uint64_t seq, std::size_t& slot, hokuyo::Scan& scan) {
     for (;;) {
-      if (!have_ && !advance()) return false;
-      if (seq_ > seq) return false;  // the one asked for is not here; keep this one for later
+      if (!have_ && !advance()) {
+        return false;
+      }
+      if (seq_ > seq) {
+        return false;  // the one asked for is not here; keep this one for later
+      }
       have_ = false;
-      if (seq_ < seq) continue;
+      if (seq_ < seq) {
+        continue;
+      }
       const Result<std::size_t> r = record::decode_scan(payload_, scan);
       if (!r.ok()) {
         report_.notes.push_back("scan " + std::to_string(seq) +
@@ -67,7 +77,9 @@ class ScanStream {
   // The sequence number of the run's oldest scan still in the files (0: none was rotated away);
   // nullopt when the files hold none of this run.
   std::optional<std::uint64_t> first_seq() {
-    if (!have_ && !advance()) return std::nullopt;
+    if (!have_ && !advance()) {
+      return std::nullopt;
+    }
     return seq_;
   }
 
@@ -83,8 +95,12 @@ class ScanStream {
         load(paths_[file_++]);
       }
       const std::span<const std::uint8_t> f = frames_.frames[index_++];
-      if (f.size() < 16) continue;             // not a scan frame (zeros after a crash)
-      if (le64(f.first(8)) != run_) continue;  // another run of the daemon in this directory
+      if (f.size() < 16) {
+        continue;  // not a scan frame (zeros after a crash)
+      }
+      if (le64(f.first(8)) != run_) {
+        continue;  // another run of the daemon in this directory
+      }
       seq_ = le64(f.subspan(8, 8));
       payload_ = f.subspan(16);
       have_ = true;
@@ -97,7 +113,9 @@ class ScanStream {
     frames_ = record::scan_frames(bytes_, record::kScanFileMagic);
     index_ = 0;
     report_.torn_tail_bytes += frames_.torn_tail_bytes;
-    if (frames_.bad_magic) report_.notes.push_back(path + ": not a scan file");
+    if (frames_.bad_magic) {
+      report_.notes.push_back(path + ": not a scan file");
+    }
     if (frames_.corrupt) {
       report_.notes.push_back(path + ": damaged at byte " + std::to_string(frames_.corrupt_at) +
                               "; the scans after it are not read");
@@ -128,11 +146,15 @@ class ReplayPlanner {
   }
   const control::ApproachPlan* take(std::uint32_t id) {
     const auto it = plans_.find(id);
-    if (it == plans_.end()) return nullptr;
+    if (it == plans_.end()) {
+      return nullptr;
+    }
     delivered_.push_back(std::move(it->second));
     plans_.erase(it);
     // The mission keeps tracking the previous plan while it asks for the next: keep two.
-    if (delivered_.size() > 2) delivered_.pop_front();
+    if (delivered_.size() > 2) {
+      delivered_.pop_front();
+    }
     return delivered_.back().get();
   }
   void submit_calibration(std::span<const estimation::MountObservation> observations,
@@ -140,11 +162,15 @@ class ReplayPlanner {
     const Result<estimation::MountCalibration> r =
         estimation::calibrate_mount(observations, nominal);
     calibration_error_ = r.ok() ? nullptr : r.error().what;
-    if (r.ok()) calibration_ = r.value();
+    if (r.ok()) {
+      calibration_ = r.value();
+    }
     calibration_ready_ = true;
   }
   bool take_calibration(const estimation::MountCalibration*& fit, const char*& error) {
-    if (!calibration_ready_) return false;
+    if (!calibration_ready_) {
+      return false;
+    }
     calibration_ready_ = false;
     fit = calibration_error_ == nullptr ? &calibration_ : nullptr;
     error = calibration_error_;
@@ -163,8 +189,12 @@ AutonomyParams params_of(const RecordingStart& start) {
   const Config config =
       start.config_text.empty() ? Config{} : parse_config(start.config_text, start.config_path);
   ControlLoopParams p = loop_params(config);
-  if (start.controller == "mpc") p.mission.controller = mission::Controller::kMpc;
-  if (start.controller == "steering-law") p.mission.controller = mission::Controller::kSteeringLaw;
+  if (start.controller == "mpc") {
+    p.mission.controller = mission::Controller::kMpc;
+  }
+  if (start.controller == "steering-law") {
+    p.mission.controller = mission::Controller::kSteeringLaw;
+  }
   p.initial_pose = start.initial_pose;
   p.mounts = start.mounts;
   return autonomy_params(p);
@@ -181,7 +211,9 @@ void note(ReplayReport& report, std::size_t max_listed, std::string kind, std::u
 json start_line_of(const std::string& path) {
   std::ifstream in(path);
   std::string text;
-  if (!in || !std::getline(in, text)) return json(json::value_t::discarded);
+  if (!in || !std::getline(in, text)) {
+    return json(json::value_t::discarded);
+  }
   json j = json::parse(text, nullptr, false);
   if (j.is_discarded() || !j.is_object() || j.value("t", "") != "start") {
     return json(json::value_t::discarded);
@@ -195,7 +227,9 @@ class LoopLines {
  public:
   LoopLines(const std::string& dir, ReplayReport& report) : report_(report) {
     const std::vector<std::string> paths = record::list_segments(dir, "loop", ".jsonl");
-    if (paths.empty()) throw std::runtime_error(dir + ": no loop-*.jsonl file: not a recording");
+    if (paths.empty()) {
+      throw std::runtime_error(dir + ": no loop-*.jsonl file: not a recording");
+    }
     start_ = start_line_of(paths.back());
     if (start_.is_discarded()) {
       throw std::runtime_error(paths.back() + " does not begin with a start line");
@@ -214,7 +248,9 @@ class LoopLines {
         paths_.push_back(path);
         continue;
       }
-      if (r != last_other) ++other_runs;
+      if (r != last_other) {
+        ++other_runs;
+      }
       last_other = r;
     }
     if (other_runs > 0) {
@@ -230,16 +266,22 @@ class LoopLines {
   bool next(json& out) {
     for (;;) {
       if (!in_.is_open() || !std::getline(in_, text_)) {
-        if (file_ >= paths_.size()) return false;
+        if (file_ >= paths_.size()) {
+          return false;
+        }
         in_.close();
         in_.clear();
         in_.open(paths_[file_++]);
-        if (!in_ || !std::getline(in_, text_)) continue;  // each file's start line
+        if (!in_ || !std::getline(in_, text_)) {
+          continue;  // each file's start line
+        }
         continue;
       }
       const bool complete = !in_.eof();  // the last line of a cut file has no newline
       out = json::parse(text_, nullptr, false);
-      if (!out.is_discarded() && out.is_object() && out.contains("t")) return true;
+      if (!out.is_discarded() && out.is_object() && out.contains("t")) {
+        return true;
+      }
       if (complete) {
         ++report_.unreadable_lines;
       } else {
@@ -331,13 +373,16 @@ ReplayReport replay_recording(const std::string& dir, std::size_t max_listed) {
               r.cycle, first_scan.value_or(0)));
         }
       }
-      if (first_tick) first_s = r.now_s;
+      if (first_tick) {
+        first_s = r.now_s;
+      }
       first_tick = false;
       last_s = r.now_s;
       ++report.cycles;
       if (!*decisions) {
-        for (std::size_t e = 0; e < r.events; ++e)
+        for (std::size_t e = 0; e < r.events; ++e) {
           waiting.erase({r.event_slot[e], r.event_scan[e]});
+        }
         calls.erase(calls.begin(), calls.upper_bound(r.cycle));
         continue;
       }
@@ -364,7 +409,9 @@ ReplayReport replay_recording(const std::string& dir, std::size_t max_listed) {
           continue;
         }
         const bool accepted = c.accepted && autonomy->mission().start(c.directive, c.now_s);
-        if (accepted) ++report.missions_started;
+        if (accepted) {
+          ++report.missions_started;
+        }
         if (accepted != c.accepted) {
           ++report.decision_differences;
           note(report, max_listed, "call", c.cycle, mission_call_to_json(c),
@@ -382,10 +429,14 @@ ReplayReport replay_recording(const std::string& dir, std::size_t max_listed) {
           report.notes.push_back("tick " + std::to_string(r.cycle) + ": plan " +
                                  std::to_string(r.plan_arrived) + " was never asked for here");
         }
-        if (r.calibration_arrived) planner.take_calibration(mi.calibration, mi.calibration_error);
+        if (r.calibration_arrived) {
+          planner.take_calibration(mi.calibration, mi.calibration_error);
+        }
         const geometry::Mount tine_before = autonomy->tine_mount();
         const mission::MissionOutputs& out = autonomy->step_mission(mi);
-        if (out.plan_requested) planner.submit(out.plan_request);
+        if (out.plan_requested) {
+          planner.submit(out.plan_request);
+        }
         if (out.calibration_requested) {
           planner.submit_calibration(out.calibration_observations, tine_before);
         }
@@ -398,10 +449,14 @@ ReplayReport replay_recording(const std::string& dir, std::size_t max_listed) {
         // Only the fields that differ: a whole tick's decisions are a screenful.
         json was = json::object(), now = json::object();
         for (const auto& [key, value] : recorded.items()) {
-          if (!replayed.contains(key) || replayed.at(key) != value) was[key] = value;
+          if (!replayed.contains(key) || replayed.at(key) != value) {
+            was[key] = value;
+          }
         }
         for (const auto& [key, value] : replayed.items()) {
-          if (!recorded.contains(key) || recorded.at(key) != value) now[key] = value;
+          if (!recorded.contains(key) || recorded.at(key) != value) {
+            now[key] = value;
+          }
         }
         note(report, max_listed, "decision", r.cycle, was, now);
       }

@@ -51,7 +51,7 @@ mmdebstrap --variant=apt --mode=root \
   --customize-hook='chroot "$1" systemctl enable forklift-vmcheck.service' \
   --customize-hook='chroot "$1" systemctl mask serial-getty@ttyS0.service' \
   --customize-hook='mkdir -p "$1/etc/systemd/system/forkliftd.service.d"' \
-  --customize-hook='printf "[Service]\nExecStart=\nExecStart=/usr/bin/forkliftd --config /usr/share/forkliftd/config/sim.toml\n" > "$1/etc/systemd/system/forkliftd.service.d/sim.conf"' \
+  --customize-hook='printf "[Service]\nExecStart=\nExecStart=/usr/bin/forkliftd --config /usr/share/forkliftd/config/sim.toml --record /var/lib/forkliftd/rec\n" > "$1/etc/systemd/system/forkliftd.service.d/sim.conf"' \
   --customize-hook='chroot "$1" useradd -m -G forkliftd op' \
   --customize-hook='chroot "$1" useradd -m other' \
   --customize-hook='echo forklift-vm > "$1/etc/hostname"' \

@@ -52,7 +52,9 @@ void add_replay_commands(CLI::App& app, CommandRegistry& registry) {
       std::cout << fmt::format("torn tail: {} bytes (a write cut short); unreadable lines: {}\n",
                                r.torn_tail_bytes, r.unreadable_lines);
     }
-    for (const std::string& n : r.notes) std::cout << "note: " << n << '\n';
+    for (const std::string& n : r.notes) {
+      std::cout << "note: " << n << '\n';
+    }
     for (const forklift::app::ReplayDifference& d : r.first) {
       std::cout << fmt::format("{} at {}:\n  recorded {}\n  replayed {}\n", d.kind, d.cycle,
                                d.recorded.dump(), d.replayed.dump());

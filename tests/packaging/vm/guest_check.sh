@@ -97,6 +97,15 @@ printf '%s' "$warn" | grep -q "safety: stopped and latched: shutdown" &&
   ! printf '%s\n%s' "$warn" "$info" | grep -q "^<[0-9]>"
 check journal-priorities $? "$(printf '%s\n' "$warn" | grep -c .) warning and $(printf '%s\n' "$info" | grep -c .) info lines from the last daemon"
 
+# The recording the service wrote into its state directory (the only place the sandbox lets it
+# write): the newest run, stopped cleanly above, replays with no difference.
+replay=$(forkliftctl replay --json /var/lib/forkliftd/rec)
+rc=$?
+[ $rc = 0 ] && [ "$(printf '%s' "$replay" | jq -r '.identical and .decisions_compared')" = true ] &&
+  [ "$(printf '%s' "$replay" | jq -r '.cycles > 100')" = true ] &&
+  [ "$(stat -c %U /var/lib/forkliftd/rec)" = forkliftd ]
+check recording-replays $? "exit $rc: $(printf '%s' "$replay" | jq -c '{identical, cycles, scans, notes}'), $(ls /var/lib/forkliftd/rec | tr '\n' ' ')"
+
 echo "VMCHECK summary: $passed passed, $failed failed"
 sync
 systemctl poweroff
