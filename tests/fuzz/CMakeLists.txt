@@ -36,6 +36,7 @@ forklift_fuzz_target(fuzz_command_request
   SOURCES ${PROJECT_SOURCE_DIR}/src/app/command_parsing.cpp
           ${PROJECT_SOURCE_DIR}/src/app/command_dispatch.cpp
           ${PROJECT_SOURCE_DIR}/src/app/control_loop.cpp
+          ${PROJECT_SOURCE_DIR}/src/app/autonomy.cpp
   LIBS forklift_mission forklift_sim forklift_estop forklift_mast_sensor
        nlohmann_json::nlohmann_json Eigen3::Eigen)
 
