@@ -245,14 +245,13 @@ TrialRecord run_one(const sim::Scenario& scenario, int index, std::uint64_t seed
   if (options.controller == "steering-law") {
     params.mission.controller = mission::Controller::kSteeringLaw;
   }
-  rec.controller = params.mission.controller == mission::Controller::kMpc ? "mpc" : "steering-law";
+  rec.controller = mission::to_string(params.mission.controller);
   params.initial_pose = {truck.state().x_m, truck.state().y_m, truck.state().yaw_rad};
   // The daemon believes the nominal mounts; the simulated sensors deviate from them by the
   // scenario's extrinsic error.
   params.mounts = {scenario.mounts.tine, scenario.mounts.left, scenario.mounts.right};
   if (setup.tine_mount) params.mounts[0] = *setup.tine_mount;
-  perception::ScanProcessorConfig processor;
-  processor.mounts = params.mounts;
+  const perception::ScanProcessorConfig processor = scan_processor_config(params.mounts);
   std::unique_ptr<Recorder> recorder;
   std::unique_ptr<RecordingCanBus> recorded_bus;
   // The calibration pass of a --calibrate trial is not recorded: the recording is the mission.
@@ -261,8 +260,7 @@ TrialRecord run_one(const sim::Scenario& scenario, int index, std::uint64_t seed
     limits.segment_bytes = options.record_segment_bytes;
     limits.total_bytes = options.record_total_bytes;
     recorder = std::make_unique<Recorder>(
-        options.record_dir, recording_start(options.config, params, rec.controller, "lock-step"),
-        limits);
+        options.record_dir, recording_start(options.config, params, "lock-step"), limits);
     recorded_bus = std::make_unique<RecordingCanBus>(*daemon_ep, *recorder, clock);
   }
   vehicle::VehicleLink link(recorded_bus ? static_cast<hal::CanBus&>(*recorded_bus) : *daemon_ep);

@@ -276,6 +276,13 @@ void read_mast_sensor(TableReader& top, const std::string& path, MastSensorSecti
 const std::set<std::string> kLogLevels = {"trace", "debug",    "info", "warn",
                                           "error", "critical", "off"};
 
+// A relative path in the file at `path` is taken from that file's folder.
+std::string beside(const std::string& path, const std::string& value) {
+  if (value.empty() || value.front() == '/') return value;
+  const auto slash = path.find_last_of('/');
+  return slash == std::string::npos ? value : path.substr(0, slash + 1) + value;
+}
+
 }  // namespace
 
 Config parse_config(const std::string& text, const std::string& path) {
@@ -359,11 +366,7 @@ Config parse_config(const std::string& text, const std::string& path) {
 
   TableReader sim_world(section(top, "sim"), "sim", path);
   sim_world.read("scenario", config.sim.scenario);
-  if (!config.sim.scenario.empty() && config.sim.scenario.front() != '/') {
-    const auto slash = path.find_last_of('/');
-    if (slash != std::string::npos)
-      config.sim.scenario = path.substr(0, slash + 1) + config.sim.scenario;
-  }
+  config.sim.scenario = beside(path, config.sim.scenario);
   sim_world.reject_unknown();
 
   TableReader lidar(section(top, "lidar"), "lidar", path);
@@ -408,11 +411,7 @@ Config parse_config(const std::string& text, const std::string& path) {
 
   TableReader record(section(top, "record"), "record", path);
   record.read("dir", config.record.dir);
-  if (!config.record.dir.empty() && config.record.dir.front() != '/') {
-    const auto slash = path.find_last_of('/');
-    if (slash != std::string::npos)
-      config.record.dir = path.substr(0, slash + 1) + config.record.dir;
-  }
+  config.record.dir = beside(path, config.record.dir);
   record.read_in("segment_mb", config.record.segment_mb, 1.0, 4096.0);
   record.read_in("total_mb", config.record.total_mb, 1.0, 1048576.0);
   if (config.record.total_mb < config.record.segment_mb) {

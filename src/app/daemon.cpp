@@ -170,10 +170,8 @@ int Daemon::run(std::optional<double> run_for_s, const std::string& stats_json_p
     RecorderLimits limits;
     limits.segment_bytes = static_cast<std::uint64_t>(config_.record.segment_mb * 1048576.0);
     limits.total_bytes = static_cast<std::uint64_t>(config_.record.total_mb * 1048576.0);
-    const std::string controller =
-        params.mission.controller == mission::Controller::kMpc ? "mpc" : "steering-law";
-    recorder = std::make_unique<Recorder>(
-        config_.record.dir, recording_start(config_, params, controller, "forkliftd"), limits);
+    recorder = std::make_unique<Recorder>(config_.record.dir,
+                                          recording_start(config_, params, "forkliftd"), limits);
     recorded_bus = std::make_unique<RecordingCanBus>(*devices.vehicle_can, *recorder, clock);
     spdlog::info("recording to {} (run {}; files of {} MB, at most {} MB of each kind)",
                  config_.record.dir, recorder->run_id(), config_.record.segment_mb,
@@ -189,9 +187,7 @@ int Daemon::run(std::optional<double> run_for_s, const std::string& stats_json_p
         "only the truck's e-stop chain stops it");
   }
   // Perception runs on its own thread between the sensors and the loop; planning on another.
-  perception::ScanProcessorConfig processor;
-  processor.mounts = params.mounts;
-  PerceptionStage perception(lidars, processor);
+  PerceptionStage perception(lidars, scan_processor_config(params.mounts));
   PlannerWorker planner;
   ControlLoop control(link, params, loop_log, &perception, safety_drivers.io(), &planner);
   if (recorder) {

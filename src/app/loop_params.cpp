@@ -65,5 +65,11 @@ mission::MissionConfig mission_config(const Config& c, const ControlLoopParams& 
   return m;
 }
 
+perception::ScanProcessorConfig scan_processor_config(
+    const std::array<geometry::Mount, kMaxLidars>& mounts) {
+  perception::ScanProcessorConfig c;
+  c.mounts = mounts;
+  return c;
+}
 
 }  // namespace forklift::app

@@ -8,5 +8,8 @@ namespace forklift::app {
 
 ControlLoopParams loop_params(const Config& config);
 mission::MissionConfig mission_config(const Config& config, const ControlLoopParams& params);
+// Perception as the daemon runs it, with the mounts the loop believes (replay builds the same).
+perception::ScanProcessorConfig scan_processor_config(
+    const std::array<geometry::Mount, kMaxLidars>& mounts);
 
 }  // namespace forklift::app

@@ -48,7 +48,7 @@ std::string candump_line(const hal::CanFrame& frame, double stamp_s, const char*
 }
 
 RecordingStart recording_start(const Config& config, const ControlLoopParams& params,
-                               const std::string& controller, const std::string& source) {
+                               const std::string& source) {
   RecordingStart start;
   start.source = source;
   start.config_path = config.path;
@@ -63,7 +63,7 @@ RecordingStart recording_start(const Config& config, const ControlLoopParams& pa
   }
   start.initial_pose = params.initial_pose;
   start.mounts = params.mounts;
-  start.controller = controller;
+  start.controller = mission::to_string(params.mission.controller);
   return start;
 }
 

@@ -146,7 +146,7 @@ class RecordingCanBus final : public hal::CanBus {
 // The start line of a recording of a loop built from `config` (whose file is read again for its
 // text; none for the built-in defaults) with `params` as the run set them.
 RecordingStart recording_start(const Config& config, const ControlLoopParams& params,
-                               const std::string& controller, const std::string& source);
+                               const std::string& source);
 
 // The status command's "recording" object: dir, run and the counters of RecorderStats.
 nlohmann::json recorder_status_json(const Recorder& recorder);

@@ -65,18 +65,6 @@ json setpoint_json(const control::Setpoint& s) {
           {"motion", s.motion},       {"mode", static_cast<int>(s.mode)}};
 }
 
-const char* action_name(mission::Action a) {
-  switch (a) {
-    case mission::Action::kPickup:
-      return "pickup";
-    case mission::Action::kPlace:
-      return "place";
-    case mission::Action::kCalibrate:
-      return "calibrate";
-  }
-  return "pickup";
-}
-
 mission::Action action_from(const std::string& s) {
   if (s == "place") {
     return mission::Action::kPlace;
@@ -297,8 +285,8 @@ json mission_call_to_json(const MissionCall& c) {
             {"why", c.why}};
   if (c.kind == MissionCall::Kind::kStart) {
     j["directive"] = {
-        {"action", action_name(c.directive.action)},
-        {"support", c.directive.support == mission::Support::kTruck ? "truck" : "ground"},
+        {"action", mission::to_string(c.directive.action)},
+        {"support", mission::to_string(c.directive.support)},
         {"voi", {c.directive.voi.x_m, c.directive.voi.y_m, c.directive.voi_radius_m}}};
   }
   return j;

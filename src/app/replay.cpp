@@ -308,9 +308,7 @@ ReplayReport replay_recording(const std::string& dir, std::size_t max_listed) {
   const RecordingStart start = start_from_json(lines.start());
   report.source = start.source;
 
-  perception::ScanProcessorConfig processor_config;
-  processor_config.mounts = start.mounts;
-  auto processor = std::make_unique<perception::ScanProcessor>(processor_config);
+  auto processor = std::make_unique<perception::ScanProcessor>(scan_processor_config(start.mounts));
   auto autonomy = std::make_unique<Autonomy>(params_of(start));
   ReplayPlanner planner;
   ScanStream scans(dir, start.run, report);

@@ -87,10 +87,8 @@ nlohmann::json mission_to_json(const LoopStatus& st) {
       {"for_s", m.missions > 0 ? st.stamp_s - m.state_since_s : 0.0},
       {"controller", m.controller},
       {"directive",
-       {{"action", d.action == mission::Action::kPickup  ? "pickup"
-                   : d.action == mission::Action::kPlace ? "place"
-                                                         : "calibrate"},
-        {"support", d.support == mission::Support::kTruck ? "truck" : "ground"},
+       {{"action", mission::to_string(d.action)},
+        {"support", mission::to_string(d.support)},
         {"voi", {d.voi.x_m, d.voi.y_m, d.voi_radius_m}}}},
       {"carrying", m.carrying},
       {"tips_to_face_m", m.tips_to_face_m},

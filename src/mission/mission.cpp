@@ -29,6 +29,26 @@ bool tines_fit(const perception::PalletDetection& d, double spread_m, double wid
          right_gap <= 0.5 * d.right.width_m + tolerance_m;
 }
 
+const char* to_string(Action action) {
+  switch (action) {
+    case Action::kPickup:
+      return "pickup";
+    case Action::kPlace:
+      return "place";
+    case Action::kCalibrate:
+      return "calibrate";
+  }
+  return "pickup";
+}
+
+const char* to_string(Controller controller) {
+  return controller == Controller::kMpc ? "mpc" : "steering-law";
+}
+
+const char* to_string(Support support) {
+  return support == Support::kTruck ? "truck" : "ground";
+}
+
 const char* to_string(State state) {
   switch (state) {
     case State::kIdle:

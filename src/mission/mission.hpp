@@ -35,6 +35,9 @@ enum class Action : std::uint8_t { kPickup, kPlace, kCalibrate };
 enum class Support : std::uint8_t { kGround, kTruck };
 
 // forkliftctl pickup --from ground|truck --voi X,Y,R / place --on ground|truck --voi X,Y,R.
+const char* to_string(Action action);    // "pickup", "place", "calibrate"
+const char* to_string(Support support);  // "ground", "truck"
+
 struct Directive {
   Action action = Action::kPickup;
   Support support = Support::kGround;
@@ -79,6 +82,7 @@ enum class Phase : std::uint8_t {
 const char* to_string(Phase phase);
 
 enum class Controller : std::uint8_t { kSteeringLaw, kMpc };
+const char* to_string(Controller controller);  // "steering-law", "mpc" (the configuration's names)
 
 struct PalletDepth {
   const char* type;      // the classifier's type name
