@@ -80,5 +80,20 @@ set(CPACK_DEBIAN_PACKAGE_CONTROL_STRICT_PERMISSION ON)
 set(CPACK_STRIP_FILES ON)
 if(CMAKE_CROSSCOMPILING AND CMAKE_SYSTEM_PROCESSOR STREQUAL "aarch64")
   set(CPACK_DEBIAN_PACKAGE_ARCHITECTURE arm64)
+  # The arm64 libraries are in the extracted root, not installed on this host: dpkg-shlibdeps
+  # finds them there (-l) and names their packages from the root's own dpkg database, which
+  # tools/setup.sh writes (tools/sysroot_dpkg_db.py). The environment is set when cpack runs.
+  set(FORKLIFT_SYSROOT_ADMINDIR ${CMAKE_SYSROOT}/.forklift-dpkg)
+  if(NOT EXISTS ${FORKLIFT_SYSROOT_ADMINDIR}/status)
+    message(WARNING "no dpkg database in the arm64 root (${FORKLIFT_SYSROOT_ADMINDIR}): "
+                    "run tools/setup.sh --cross-arm64 again before cpack")
+  endif()
+  set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS_PRIVATE_DIRS ${CMAKE_SYSROOT}/lib/aarch64-linux-gnu
+                                                  ${CMAKE_SYSROOT}/usr/lib/aarch64-linux-gnu)
+  set(FORKLIFT_CPACK_ENV ${PROJECT_BINARY_DIR}/packaging/cpack_environment.cmake)
+  file(WRITE ${FORKLIFT_CPACK_ENV}
+       "set(ENV{DPKG_ADMINDIR} \"${FORKLIFT_SYSROOT_ADMINDIR}\")\n"
+       "set(ENV{DEB_HOST_ARCH} arm64)\n")
+  set(CPACK_PROJECT_CONFIG_FILE ${FORKLIFT_CPACK_ENV})
 endif()
 include(CPack)

@@ -9,6 +9,9 @@ set(CMAKE_SYSTEM_PROCESSOR aarch64)
 set(CMAKE_C_COMPILER aarch64-linux-gnu-gcc)
 set(CMAKE_CXX_COMPILER aarch64-linux-gnu-g++)
 set(CMAKE_LIBRARY_ARCHITECTURE aarch64-linux-gnu)
+# GCC notes on aarch64 that passing std::pair changed ABI in GCC 10.1: every object here and
+# every arm64 library it links is built by GCC 12, so the note is noise in the build log.
+set(CMAKE_CXX_FLAGS_INIT "-Wno-psabi")
 
 if(DEFINED ENV{FORKLIFT_ARM64_SYSROOT})
   set(FORKLIFT_ARM64_SYSROOT "$ENV{FORKLIFT_ARM64_SYSROOT}")
