@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 
 #include "sim/scip_encoder.hpp"
@@ -220,7 +221,10 @@ void SimHokuyo::handle_line(std::string_view line, double now_s) {
       stop_measurement();
       laser_on_ = false;
       state_ = DeviceState::kIdle;  // QT also leaves time-adjust mode on the UTM
-      if (code == "RS") reset_timer(now_s, 0);
+      if (code == "RS") {
+        reset_timer(now_s, 0);
+        bit_rate_ = kDefaultBitRate;  // RS restores the motor speed and bit rate (8.5)
+      }
     }
     return reply(line, "00");
   }
@@ -228,7 +232,37 @@ void SimHokuyo::handle_line(std::string_view line, double now_s) {
     if (auto s = length_status(cmd, 2); !s.empty()) return reply(line, s);
     return handle_rb(line, now_s);
   }
+  if (code == "SS") {
+    if (auto s = length_status(cmd, 8); !s.empty()) return reply(line, s);
+    return handle_ss(line, cmd);
+  }
+  if (code == "CR") {
+    if (auto s = length_status(cmd, 4); !s.empty()) return reply(line, s);
+    return handle_cr(line, cmd);
+  }
   reply(line, "0E");
+}
+
+// SCIP 2.0, 8.7: SS sets the RS-232C bit rate. Over USB (and the -EW's Ethernet) it is accepted
+// and has no effect on the link; the rate would apply once connected over RS-232C.
+void SimHokuyo::handle_ss(std::string_view echo, std::string_view cmd) {
+  static constexpr std::array<std::uint32_t, 7> kRates{19200,  38400,  57600, 115200,
+                                                       250000, 500000, 750000};
+  std::uint32_t rate = 0;
+  if (!parse_digits(cmd.substr(2, 6), rate)) return reply(echo, "01");
+  if (std::find(kRates.begin(), kRates.end(), rate) == kRates.end()) return reply(echo, "02");
+  if (rate == bit_rate_) return reply(echo, "03");
+  bit_rate_ = rate;
+  reply(echo, "00");
+}
+
+// SCIP 2.0, 8.8: CR sets the motor speed, and "UTM-30LX is not compatible to this command": a
+// well-formed request is answered 04 (incompatible), a malformed one 01 or 02 as for any sensor.
+void SimHokuyo::handle_cr(std::string_view echo, std::string_view cmd) {
+  std::uint32_t level = 0;
+  if (!parse_digits(cmd.substr(2, 2), level)) return reply(echo, "01");
+  if (level > 10 && level != 99) return reply(echo, "02");
+  reply(echo, "04");
 }
 
 void SimHokuyo::handle_ii(std::string_view echo, double now_s) {
@@ -535,6 +569,7 @@ void SimHokuyo::reboot(double now_s) {
   single_.pending = false;
   laser_on_ = false;
   state_ = DeviceState::kBooting;
+  bit_rate_ = kDefaultBitRate;
   last_rb_s_ = -std::numeric_limits<double>::infinity();
   stall_until_s_ = -std::numeric_limits<double>::infinity();
   reset_timer(now_s, params_.timer_offset_ms);

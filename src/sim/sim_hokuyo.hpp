@@ -74,6 +74,8 @@ class SimHokuyo {
 
   [[nodiscard]] DeviceState state() const { return state_; }
   [[nodiscard]] bool laser_on() const { return laser_on_; }
+  // The RS-232C bit rate SS last set (bit/s); it changes nothing on a USB or Ethernet link.
+  [[nodiscard]] std::uint32_t bit_rate() const { return bit_rate_; }
   [[nodiscard]] const SimHokuyoParams& params() const { return params_; }
   // The 24-bit timer at a host time, and its unwrapped value (ms, may exceed 2^24).
   [[nodiscard]] std::uint32_t timer_ms(double now_s) const;
@@ -109,6 +111,8 @@ class SimHokuyo {
   void handle_tm(std::string_view echo, std::string_view cmd, double now_s);
   void handle_ii(std::string_view echo, double now_s);
   void handle_rb(std::string_view echo, double now_s);
+  void handle_ss(std::string_view echo, std::string_view cmd);
+  void handle_cr(std::string_view echo, std::string_view cmd);
   void stop_measurement();
   void complete_revolution(std::uint64_t k);
   void append_scan_data(const hokuyo::Scan& scan, bool intensity, int chars, std::uint16_t start,
@@ -131,6 +135,9 @@ class SimHokuyo {
   double motor_epoch_s_ = 0.0;  // host time of step 0 of revolution 0
   std::uint64_t next_revolution_ = 0;
   double last_rb_s_ = -std::numeric_limits<double>::infinity();
+  // SCIP 2.0's default bit rate; RS and a reboot restore it.
+  static constexpr std::uint32_t kDefaultBitRate = 115200;
+  std::uint32_t bit_rate_ = kDefaultBitRate;
 
   // The running MD/MS/ME stream.
   struct Measurement {

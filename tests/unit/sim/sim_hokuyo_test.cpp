@@ -163,6 +163,38 @@ TEST(SimHokuyo, StateRules) {
   EXPECT_EQ(send(d, "TM0\n", 0.001), "TM0\n10Q\n\n");
 }
 
+// SCIP 2.0, 8.7: SS is accepted over USB and Ethernet (it would apply on RS-232C); RS restores
+// the default bit rate.
+TEST(SimHokuyo, SsBitRate) {
+  SimHokuyo d(SimHokuyoParams{}, golden_source, 0.0);
+  EXPECT_EQ(d.bit_rate(), 115200u);
+  EXPECT_EQ(send(d, "SS115200\n", 0.0), "SS115200\n03S\n\n");  // already at that rate
+  EXPECT_EQ(send(d, "SS500000;a\n", 0.0), "SS500000;a\n00P\n\n");
+  EXPECT_EQ(d.bit_rate(), 500000u);
+  EXPECT_EQ(send(d, "SS12x456\n", 0.0), "SS12x456\n01Q\n\n");  // not a number
+  EXPECT_EQ(send(d, "SS123456\n", 0.0), "SS123456\n02R\n\n");  // not a SCIP bit rate
+  EXPECT_EQ(send(d, "SS11520\n", 0.0), "SS11520\n0Cc\n\n");
+  EXPECT_EQ(send(d, "SS1152000\n", 0.0), "SS1152000\n0Dd\n\n");
+  EXPECT_EQ(d.bit_rate(), 500000u);  // refused requests change nothing
+  EXPECT_EQ(send(d, "RS\n", 0.0), "RS\n00P\n\n");
+  EXPECT_EQ(d.bit_rate(), 115200u);
+  // The link itself is unchanged: the next command is answered as before.
+  EXPECT_EQ(send(d, "BM\n", 0.0), "BM\n00P\n\n");
+}
+
+// SCIP 2.0, 8.8: "UTM-30LX is not compatible to this command".
+TEST(SimHokuyo, CrMotorSpeedIsIncompatibleOnTheUtm) {
+  SimHokuyo d(SimHokuyoParams{}, golden_source, 0.0);
+  EXPECT_EQ(send(d, "CR00\n", 0.0), "CR00\n04T\n\n");
+  EXPECT_EQ(send(d, "CR10;q\n", 0.0), "CR10;q\n04T\n\n");
+  EXPECT_EQ(send(d, "CR99\n", 0.0), "CR99\n04T\n\n");
+  EXPECT_EQ(send(d, "CR1x\n", 0.0), "CR1x\n01Q\n\n");
+  EXPECT_EQ(send(d, "CR11\n", 0.0), "CR11\n02R\n\n");
+  EXPECT_EQ(send(d, "CR5\n", 0.0), "CR5\n0Cc\n\n");
+  EXPECT_EQ(send(d, "CR050\n", 0.0), "CR050\n0Dd\n\n");
+  EXPECT_NE(send(d, "PP\n", 0.0).find("\nSCAN:2400;U\n"), std::string::npos);  // speed unchanged
+}
+
 TEST(SimHokuyo, MeasurementParameterErrors) {
   SimHokuyo d(SimHokuyoParams{}, golden_source, 0.0);
   EXPECT_EQ(send(d, "MD1081108001000\n", 0.0), "MD1081108001000\n01Q\n\n");  // start > AMAX
