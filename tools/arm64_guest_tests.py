@@ -176,8 +176,10 @@ def make_cpio(root, out):
 
 
 def parse(serial, selected):
-    """(passed, failed, failures, finished) from the guest's console text."""
-    passed = failed = 0
+    """(passed, skipped, failed, failures, finished) from the guest's console text. A test that
+    skips itself (GTEST_SKIP, e.g. a read-only directory test run as root) is counted as ctest
+    counts it: reported, not failed."""
+    passed = skipped = failed = 0
     failures = []
     current = None
     serial = re.sub(r"\x1b\[[0-9;]*m", "", serial)  # colour, should a binary still use it
@@ -185,22 +187,26 @@ def parse(serial, selected):
         m = re.match(r"ARM64BINARY (\S+) (\d+)", line)
         if m:
             current = {"binary": m.group(1), "count": int(m.group(2)), "passed": 0,
-                       "failed": []}
+                       "skipped": 0, "failed": []}
             continue
         if current is None:
             continue
         m = re.match(r"\[  PASSED  \] (\d+) tests?\.", line)
         if m:
             current["passed"] = int(m.group(1))
+        m = re.match(r"\[  SKIPPED \] (\d+) tests?[.,]", line)
+        if m:
+            current["skipped"] = int(m.group(1))
         m = re.match(r"\[  FAILED  \] (\S+\.\S+)", line)
         if m and m.group(1) not in current["failed"]:
             current["failed"].append(m.group(1))
         m = re.match(r"ARM64EXIT (\d+)", line)
         if m:
             rc = int(m.group(1))
-            ran = current["passed"] + len(current["failed"])
+            ran = current["passed"] + current["skipped"] + len(current["failed"])
             missing = current["count"] - ran
             passed += current["passed"]
+            skipped += current["skipped"]
             failed += len(current["failed"]) + max(missing, 0)
             for name in current["failed"]:
                 failures.append(f"{name} ({os.path.basename(current['binary'])})")
@@ -208,21 +214,21 @@ def parse(serial, selected):
                 failures.append(f"{os.path.basename(current['binary'])}: exit {rc}, "
                                 f"{ran} of {current['count']} tests reported")
             current = None
-    return passed, failed, failures, "ARM64 done" in serial
+    return passed, skipped, failed, failures, "ARM64 done" in serial
 
 
 def report(serial, selected, total, where):
     """Prints ctest-style counts from a console log; 0 when every selected test passed."""
-    passed, failed, failures, finished = parse(serial, selected)
+    passed, skipped, failed, failures, finished = parse(serial, selected)
     for f in failures:
         print("FAILED " + f)
-    print(f"{100 * passed // max(total, 1)}% tests passed, {failed} tests failed out of "
-          f"{total} ({where})")
+    print(f"{100 * (passed + skipped) // max(total, 1)}% tests passed, {failed} tests failed out "
+          f"of {total}, {skipped} skipped ({where})")
     if not finished:
         print(serial[-3000:])
         print("arm64 guest: the run did not finish")
         return 1
-    return 0 if failed == 0 and passed == total else 1
+    return 0 if failed == 0 and passed + skipped == total else 1
 
 
 def main():
