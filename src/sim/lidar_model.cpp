@@ -73,9 +73,12 @@ void LidarModel::cast_all(const Eigen::Isometry3d& pose, hokuyo::Scan& out, floa
   out.echoes = 1;
   const Eigen::Matrix3d r = pose.linear();
   const Eigen::Vector3d origin = pose.translation();
+  // The whole scan at one instant from one origin: a fan (the objects' poses read once, and
+  // objects the beam passes far from skipped with a sphere test).
+  const RayCaster::Fan fan(caster_, origin);
   for (std::uint16_t i = 0; i < n; ++i) {
     const Ray ray{origin, r * beams_[i]};
-    const Hit hit = caster_.cast(ray, noise_.max_range_m);
+    const Hit hit = fan.cast(ray.direction, noise_.max_range_m);
     out.extra_echoes_m[i] = {kNaN, kNaN};
     if (signal) signal[i] = 0.0f;
     if (!hit.hit()) {

@@ -65,9 +65,7 @@ void RayCaster::set_pose(int scene_index, const Eigen::Vector3d& position, doubl
   }
 }
 
-Hit RayCaster::cast(const Ray& ray, double max_range_m) const {
-  Hit best;
-  double t_best = max_range_m;
+void RayCaster::cast_ground(const Ray& ray, double& t_best, Hit& best) const {
   if (ground_ && ray.direction.z() < -1e-12 && ray.origin.z() >= 0.0) {
     const double t = -ray.origin.z() / ray.direction.z();
     if (t <= t_best) {
@@ -78,37 +76,103 @@ Hit RayCaster::cast(const Ray& ray, double max_range_m) const {
       best.reflectivity = ground_reflectivity_;
     }
   }
+}
+
+void RayCaster::cast_object(std::size_t i, const Eigen::Vector3d& lo, const Eigen::Vector3d& ld,
+                            double cos_yaw, double sin_yaw, double& t_best, Hit& best) const {
+  const Object& o = objects_[i];
+  const Eigen::Vector3d inv(1.0 / ld.x(), 1.0 / ld.y(), 1.0 / ld.z());
+  int axis = 0;
+  if (ray_box_entry_inv(lo, inv, o.bounds, t_best, axis) < 0.0) return;
+  for (std::uint32_t p = o.first_part; p < o.first_part + o.part_count; ++p) {
+    const double t = ray_box_entry_inv(lo, inv, parts_[p].box, t_best, axis);
+    if (t < 0.0 || t > t_best) continue;
+    t_best = t;
+    best.distance_m = t;
+    best.object = o.scene_index;
+    best.part = static_cast<int>(p - o.first_part);
+    best.reflectivity = parts_[p].reflectivity;
+    Eigen::Vector3d n = Eigen::Vector3d::Zero();
+    n[axis] = ld[axis] > 0.0 ? -1.0 : 1.0;
+    best.normal = Eigen::Vector3d(cos_yaw * n.x() - sin_yaw * n.y(),
+                                  sin_yaw * n.x() + cos_yaw * n.y(), n.z());
+  }
+}
+
+namespace {
+
+// Into an object's frame: rotate by -yaw about z.
+Eigen::Vector3d to_object_frame(const Eigen::Vector3d& v, double cos_yaw, double sin_yaw) {
+  return Eigen::Vector3d(cos_yaw * v.x() + sin_yaw * v.y(), -sin_yaw * v.x() + cos_yaw * v.y(),
+                         v.z());
+}
+
+}  // namespace
+
+Hit RayCaster::cast(const Ray& ray, double max_range_m) const {
+  Hit best;
+  double t_best = max_range_m;
+  cast_ground(ray, t_best, best);
   for (std::size_t i = 0; i < objects_.size(); ++i) {
-    const Object& o = objects_[i];
     const std::atomic<double>* pose = &poses_[i * kPoseFields];
     const Eigen::Vector3d position(pose[0].load(std::memory_order_relaxed),
                                    pose[1].load(std::memory_order_relaxed),
                                    pose[2].load(std::memory_order_relaxed));
     const double cos_yaw = pose[3].load(std::memory_order_relaxed);
     const double sin_yaw = pose[4].load(std::memory_order_relaxed);
-    // Into the object's frame: rotate by -yaw about z.
-    const Eigen::Vector3d rel = ray.origin - position;
-    const Eigen::Vector3d lo(cos_yaw * rel.x() + sin_yaw * rel.y(),
-                             -sin_yaw * rel.x() + cos_yaw * rel.y(), rel.z());
-    const Eigen::Vector3d ld(cos_yaw * ray.direction.x() + sin_yaw * ray.direction.y(),
-                             -sin_yaw * ray.direction.x() + cos_yaw * ray.direction.y(),
-                             ray.direction.z());
-    const Eigen::Vector3d inv(1.0 / ld.x(), 1.0 / ld.y(), 1.0 / ld.z());
-    int axis = 0;
-    if (ray_box_entry_inv(lo, inv, o.bounds, t_best, axis) < 0.0) continue;
-    for (std::uint32_t p = o.first_part; p < o.first_part + o.part_count; ++p) {
-      const double t = ray_box_entry_inv(lo, inv, parts_[p].box, t_best, axis);
-      if (t < 0.0 || t > t_best) continue;
-      t_best = t;
-      best.distance_m = t;
-      best.object = o.scene_index;
-      best.part = static_cast<int>(p - o.first_part);
-      best.reflectivity = parts_[p].reflectivity;
-      Eigen::Vector3d n = Eigen::Vector3d::Zero();
-      n[axis] = ld[axis] > 0.0 ? -1.0 : 1.0;
-      best.normal = Eigen::Vector3d(cos_yaw * n.x() - sin_yaw * n.y(),
-                                    sin_yaw * n.x() + cos_yaw * n.y(), n.z());
-    }
+    const Eigen::Vector3d lo = to_object_frame(ray.origin - position, cos_yaw, sin_yaw);
+    const Eigen::Vector3d ld = to_object_frame(ray.direction, cos_yaw, sin_yaw);
+    cast_object(i, lo, ld, cos_yaw, sin_yaw, t_best, best);
+  }
+  return best;
+}
+
+RayCaster::Fan::Fan(const RayCaster& caster, const Eigen::Vector3d& origin)
+    : caster_(caster), origin_(origin), fallback_(caster.objects_.size() > kMaxObjects) {
+  if (fallback_) return;
+  for (std::size_t i = 0; i < caster.objects_.size(); ++i) {
+    const Object& o = caster.objects_[i];
+    const std::atomic<double>* pose = &caster.poses_[i * kPoseFields];
+    const Eigen::Vector3d position(pose[0].load(std::memory_order_relaxed),
+                                   pose[1].load(std::memory_order_relaxed),
+                                   pose[2].load(std::memory_order_relaxed));
+    Entry& e = entries_[i];
+    e.cos_yaw = pose[3].load(std::memory_order_relaxed);
+    e.sin_yaw = pose[4].load(std::memory_order_relaxed);
+    // The same expression as cast()'s, so the narrow phase sees the same bits.
+    e.local_origin = to_object_frame(origin - position, e.cos_yaw, e.sin_yaw);
+    // The sphere around the object's bounding box; its centre into the site frame (rotate by +yaw
+    // about z, then translate).
+    const Eigen::Vector3d c = 0.5 * (o.bounds.min + o.bounds.max);
+    const double sphere_radius = 0.5 * (o.bounds.max - o.bounds.min).norm();
+    const Eigen::Vector3d centre(position.x() + e.cos_yaw * c.x() - e.sin_yaw * c.y(),
+                                 position.y() + e.sin_yaw * c.x() + e.cos_yaw * c.y(),
+                                 position.z() + c.z());
+    e.to_centre = centre - origin;
+    e.centre_dist2 = e.to_centre.squaredNorm();
+    // 1 um (and a relative 1e-9) more than the box's half diagonal: the squared distance below is
+    // exact to about 1e-16 * |to_centre|^2 (1e-13 m^2 at 30 m), the margin adds 2e-6 * radius
+    // m^2; and the slab test's own rounding is some 1e-14 m.
+    e.radius = sphere_radius * (1.0 + 1e-9) + 1e-6;
+    e.radius2 = e.radius * e.radius;
+  }
+}
+
+Hit RayCaster::Fan::cast(const Eigen::Vector3d& direction, double max_range_m) const {
+  if (fallback_) return caster_.cast(Ray{origin_, direction}, max_range_m);
+  Hit best;
+  double t_best = max_range_m;
+  caster_.cast_ground(Ray{origin_, direction}, t_best, best);
+  for (std::size_t i = 0; i < caster_.objects_.size(); ++i) {
+    const Entry& e = entries_[i];
+    // The sphere's centre along the ray (direction is unit length): behind the origin by more
+    // than the radius, or farther than the nearest hit so far by more than it, or the line
+    // passing farther than the radius from the centre, and no box of the object can be hit.
+    const double along = e.to_centre.dot(direction);
+    if (along < -e.radius || along - e.radius > t_best) continue;
+    if (e.centre_dist2 - along * along > e.radius2) continue;
+    const Eigen::Vector3d ld = to_object_frame(direction, e.cos_yaw, e.sin_yaw);
+    caster_.cast_object(i, e.local_origin, ld, e.cos_yaw, e.sin_yaw, t_best, best);
   }
   return best;
 }

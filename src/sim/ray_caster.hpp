@@ -2,11 +2,14 @@
 // Ray casting against a Scene: an exact ray / axis-aligned-box (slab) test per part, in each
 // object's own frame, behind a broad phase that tests the object's bounding box first, plus the
 // ground plane. cast() is allocation-free and const, so several sensors may share one caster.
+// RayCaster::Fan casts a LIDAR's scan (many rays from one origin) cheaper: each object is first
+// tested against its bounding sphere, which costs a dot product per ray.
 #include <Eigen/Core>
+#include <array>
 #include <atomic>
 #include <cstdint>
-#include <memory>
 #include <limits>
+#include <memory>
 #include <vector>
 
 #include "sim/scene.hpp"
@@ -57,6 +60,34 @@ class RayCaster {
   [[nodiscard]] std::size_t object_count() const { return objects_.size(); }
   [[nodiscard]] std::size_t part_count() const { return parts_.size(); }
 
+  // Rays that share one origin, cast against the poses read when the fan is made (a scan rendered
+  // at one instant). Fan::cast(d, r) returns exactly what cast(Ray{origin, d}, r) returns for those
+  // poses: it only adds a test that skips an object whose bounding sphere the ray's line passes
+  // (with a 1 um margin, far above rounding), so the boxes of a skipped object would all have
+  // been missed. Per fan, each object's pose is read and the origin moved into its frame once,
+  // not once per ray. Allocation-free; lives on the caller's stack.
+  class Fan {
+   public:
+    Fan(const RayCaster& caster, const Eigen::Vector3d& origin);
+    [[nodiscard]] Hit cast(const Eigen::Vector3d& direction, double max_range_m) const;
+
+   private:
+    struct Entry {
+      Eigen::Vector3d local_origin;  // the fan's origin in the object's frame
+      double cos_yaw, sin_yaw;
+      Eigen::Vector3d to_centre;  // bounding sphere centre less the origin, site frame
+      double centre_dist2;        // |to_centre|^2
+      double radius, radius2;     // the sphere's radius with the margin, and its square
+    };
+    // Scenes have a pallet, a truck and a few clutter boxes; a scene with more objects than this
+    // casts each ray with RayCaster::cast (the same result, without the sphere test).
+    static constexpr std::size_t kMaxObjects = 32;
+    const RayCaster& caster_;
+    Eigen::Vector3d origin_;
+    bool fallback_ = false;
+    std::array<Entry, kMaxObjects> entries_;
+  };
+
  private:
   struct Object {
     Aabb bounds;
@@ -70,6 +101,13 @@ class RayCaster {
   };
   // Pose of object i: position x, y, z, cos(yaw), sin(yaw) at [5 i .. 5 i + 4].
   static constexpr std::size_t kPoseFields = 5;
+  // The ground plane's hit of a ray, if nearer than t_best (which it then lowers).
+  void cast_ground(const Ray& ray, double& t_best, Hit& best) const;
+  // The boxes of object i for a ray already in its frame (local origin lo, direction ld, pose
+  // cos / sin of its yaw, to turn the normal back into the site frame).
+  void cast_object(std::size_t i, const Eigen::Vector3d& lo, const Eigen::Vector3d& ld,
+                   double cos_yaw, double sin_yaw, double& t_best, Hit& best) const;
+
   std::vector<Object> objects_;
   std::unique_ptr<std::atomic<double>[]> poses_;
   std::vector<PartBox> parts_;

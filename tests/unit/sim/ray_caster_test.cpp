@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <numbers>
+#include <random>
 
 #include "sim/scene.hpp"
 
@@ -98,6 +99,64 @@ TEST(RayCaster, NearestOfSeveralParts) {
   const Hit bottom = caster.cast(Ray{{0, 0.26375, 0.01}, {1, 0, 0}}, 30.0);
   ASSERT_TRUE(bottom.hit());
   EXPECT_EQ(scene.objects[0].parts[bottom.part].kind, PartKind::kBottomBoard);
+}
+
+// A fan must return exactly what cast() returns: the same distance, object, part, normal and
+// reflectivity, bit for bit, for rays that hit, rays that graze the boxes and rays that miss.
+TEST(RayCaster, FanIsExactlyCast) {
+  Scene scene;
+  PalletSpec spec;
+  spec.x_m = 3.0;
+  spec.y_m = 0.4;
+  spec.yaw_rad = 0.3;
+  scene.objects.push_back(make_pallet(spec, 0.0));
+  TruckSpec truck;
+  truck.x_m = 6.0;
+  truck.y_m = -1.0;
+  truck.yaw_rad = -0.2;
+  scene.objects.push_back(make_truck(truck));
+  ClutterBox c;
+  c.x_m = -2.0;
+  c.y_m = 3.0;
+  scene.objects.push_back(make_clutter(c, 0));
+  const RayCaster caster(scene);
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> unit(-1.0, 1.0);
+  int hits = 0;
+  for (int f = 0; f < 40; ++f) {
+    const Eigen::Vector3d origin(unit(rng), unit(rng), 0.3 + 0.5 * unit(rng));
+    const RayCaster::Fan fan(caster, origin);
+    for (int i = 0; i < 2000; ++i) {
+      Eigen::Vector3d d;
+      if (i % 2 == 0) {
+        d = Eigen::Vector3d(unit(rng), unit(rng), 0.3 * unit(rng)).normalized();
+      } else {
+        // At a random corner of a random part, a little off: rays that just hit or just miss.
+        const SceneObject& o = scene.objects[static_cast<std::size_t>(i / 2) % 3];
+        const Part& p = o.parts[static_cast<std::size_t>(i / 6) % o.parts.size()];
+        Eigen::Vector3d corner((i & 4) ? p.box.max.x() : p.box.min.x(),
+                               (i & 8) ? p.box.max.y() : p.box.min.y(),
+                               (i & 16) ? p.box.max.z() : p.box.min.z());
+        corner += 1e-7 * Eigen::Vector3d(unit(rng), unit(rng), unit(rng));
+        const double cy = std::cos(o.yaw_rad), sy = std::sin(o.yaw_rad);
+        const Eigen::Vector3d site =
+            o.position + Eigen::Vector3d(cy * corner.x() - sy * corner.y(),
+                                         sy * corner.x() + cy * corner.y(), corner.z());
+        d = (site - origin).normalized();
+      }
+      const double range = i % 5 == 0 ? 4.0 : 30.0;
+      const Hit a = caster.cast(Ray{origin, d}, range);
+      const Hit b = fan.cast(d, range);
+      ASSERT_EQ(a.object, b.object);
+      ASSERT_EQ(a.part, b.part);
+      // Bit for bit (EXPECT_EQ on doubles is exact; both infinite when nothing is hit).
+      ASSERT_EQ(a.distance_m, b.distance_m);
+      ASSERT_EQ(a.normal, b.normal);
+      ASSERT_EQ(a.reflectivity, b.reflectivity);
+      hits += a.object >= 0;
+    }
+  }
+  EXPECT_GT(hits, 1000);  // about a third of the rays end on a box
 }
 
 }  // namespace
