@@ -241,6 +241,12 @@ def main():
     ap.add_argument("--filter", default="", help="only binaries whose path matches")
     ap.add_argument("--keep", default="", help="keep the guest's files and console log here")
     ap.add_argument("--timeout", type=int, default=3600)
+    # Every feature qemu has, but pointer authentication with its implementation-defined
+    # algorithm: the architected QARMA cipher costs the emulator dearly, and Debian's arm64
+    # kernel signs its return addresses (CONFIG_ARM64_PTR_AUTH_KERNEL; the user-space binaries
+    # here have no PAC instructions). Measured on the core tests' boot: 43 s with "max",
+    # 23 s with this, 21 s with cortex-a72 (an ARMv8.0 core, without LSE atomics).
+    ap.add_argument("--cpu", default="max,pauth-impdef=on", help="qemu's -cpu for the guest")
     ap.add_argument("--reparse", default="",
                     help="only count the results in this console log of an earlier run")
     args = ap.parse_args()
@@ -320,7 +326,7 @@ def main():
 
         serial_path = os.path.join(work, "serial.log")
         started = time.time()
-        cmd = ["qemu-system-aarch64", "-M", "virt", "-cpu", "max", "-smp", "2", "-m", "4096",
+        cmd = ["qemu-system-aarch64", "-M", "virt", "-cpu", args.cpu, "-smp", "2", "-m", "4096",
                "-display", "none", "-no-reboot", "-nic", "none", "-monitor", "none",
                "-serial", f"file:{serial_path}",
                "-kernel", os.path.join(sysroot, "boot", kernels[-1]), "-initrd", initrd,

@@ -210,6 +210,9 @@ class DaemonProcess : public ::testing::Test {
     }
   }
 
+  // The scenario of DaemonProcess.RecordsARunThatReplaysIdentically, run by retry_if_starved.
+  void records_a_run_that_replays_identically();
+
   // Back to the state SetUp left: no daemon, an empty directory.
   void restart() {
     if (daemon_pid_ > 0) {
@@ -338,10 +341,16 @@ TEST_F(DaemonProcess, ReadsThreeSimulatedLidarsOverTcp) {
 // a jog, a pickup directive and an abort go into the recording while the loop allocates nothing,
 // and forkliftctl replay re-runs it with every detection and decision as recorded.
 TEST_F(DaemonProcess, RecordsARunThatReplaysIdentically) {
+  retry_if_starved([&] { records_a_run_that_replays_identically(); });
+}
+
+void DaemonProcess::records_a_run_that_replays_identically() {
   const fs::path config = sim_config();
   std::ofstream(config, std::ios::app)
       << "\n[record]\ndir = \"rec\"\nsegment_mb = 4\ntotal_mb = 256\n";
-  start_daemon(config, "6s");
+  // Stopped by SIGTERM after the abort, not by --run-for: under emulation (the arm64 guest) the
+  // steps below take several times their native 3 s, and the recording must hold all of them.
+  start_daemon(config, "60s");
   const json active = wait_for([](const json& s) { return s["vehicle"]["mode"] == "ACTIVE"; }, 3.0);
   ASSERT_EQ(active["vehicle"]["mode"], "ACTIVE") << evidence(active);
   ASSERT_EQ(ctl("jog --speed 0.2 --steer 0 --for 0.5").exit_code, 0);
@@ -350,11 +359,13 @@ TEST_F(DaemonProcess, RecordsARunThatReplaysIdentically) {
   ASSERT_EQ(pickup.exit_code, 0) << pickup.err;
   std::this_thread::sleep_for(std::chrono::milliseconds(1500));
   ASSERT_EQ(ctl("abort").exit_code, 0);
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
   const json s = status();
   ASSERT_TRUE(s.contains("recording")) << s.dump();
   EXPECT_EQ(s["recording"]["dir"], (dir_ / "rec").string());
   EXPECT_GT(s["recording"]["cycles"].get<long>(), 100);
   EXPECT_GT(s["recording"]["scans"].get<long>(), 100);
+  ::kill(daemon_pid_, SIGTERM);  // a clean stop: the recorder drains and the statistics are written
   EXPECT_EQ(wait_daemon(), 0) << slurp(dir_ / "daemon.log");
   const json stats = json::parse(slurp(dir_ / "stats.json"));
   EXPECT_EQ(stats["loop_heap_allocations"], 0);
