@@ -42,6 +42,13 @@ EXCLUDED_LABELS = {
 # Tests that start host programs the busybox guest does not have (by test name).
 EXCLUDED_NAMES = {
     r"^PeerCredentials\.": "useradd and groupadd (the shadow tools)",
+    # forkliftd and its simulated devices as processes, judged against the daemon's own
+    # wall-clock deadlines (100 ms command timeout, 75 ms LIDAR freshness, the recorder keeping
+    # up with three LIDARs). In the emulated guest their threads wait seconds for the CPU (2-16 s
+    # measured), so a run is starved, not wrong, and fails after its three attempts on some
+    # boots even with the host idle. They run natively in the ASan, TSan and release stages; the
+    # guest still runs the daemon itself (forkliftd --run-for, below).
+    r"^DaemonProcess\.": "the daemon's wall-clock deadlines on an emulated CPU (run natively)",
 }
 # Test binaries that do (by file name).
 EXCLUDED_BINARIES = {
