@@ -30,7 +30,7 @@ struct Recorder::Rings {
   hal::SpscRing<CycleRecord, 256> cycles;
   hal::SpscRing<MissionCall, 32> calls;
   hal::SpscRing<Command, 64> commands;
-  hal::SpscRing<ScanRecord, 32> scans;
+  hal::SpscRing<ScanRecord, kScanRing> scans;
   hal::SpscRing<CanRecord, 2048> can;
 };
 

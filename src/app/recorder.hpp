@@ -54,6 +54,12 @@ class Recorder final : public LoopRecorderPort {
   Recorder(Recorder&&) = delete;
   Recorder& operator=(Recorder&&) = delete;
 
+  // Scans the perception stage may queue before the writer takes them (a full ring drops the
+  // scan and counts it). About 2 s of three LIDARs at 40 Hz, as the
+  // tick and CAN rings hold about 2.5 s: the writer also syncs the files, and a slow disk holds
+  // it up (a Debian guest without KVM lost 9 scans in half a second to a ring of 32).
+  static constexpr std::size_t kScanRing = 256;
+
   // The writer thread. stop() writes out everything queued, syncs and joins.
   void start();
   void stop();

@@ -104,7 +104,7 @@ rc=$?
 [ $rc = 0 ] && [ "$(printf '%s' "$replay" | jq -r '.identical and .decisions_compared')" = true ] &&
   [ "$(printf '%s' "$replay" | jq -r '.cycles > 100')" = true ] &&
   [ "$(stat -c %U /var/lib/forkliftd/rec)" = forkliftd ]
-check recording-replays $? "exit $rc: $(printf '%s' "$replay" | jq -c '{identical, cycles, scans, notes}'), $(ls /var/lib/forkliftd/rec | tr '\n' ' ')"
+check recording-replays $? "exit $rc: $(printf '%s' "$replay" | jq -c '{identical, cycles, scans, missing_scans, detection_differences, decision_differences, notes, first: (.first_differences // [])[:3]}'), $(ls /var/lib/forkliftd/rec | tr '\n' ' ')"
 
 echo "VMCHECK summary: $passed passed, $failed failed"
 sync

@@ -289,18 +289,18 @@ TEST(Recorder, AFullRingDropsAndCountsInsteadOfWaiting) {
   auto scan = a_scan(0);
   const perception::PerceptionRequest request;
   perception::PerceptionEvent event;
-  for (std::uint64_t i = 0; i < 40; ++i) {
+  for (std::uint64_t i = 0; i < Recorder::kScanRing + 8; ++i) {
     scan->scan_counter = i;
     event.scan_counter = i;
     rec.scan(0, *scan, request, event);
   }
-  EXPECT_EQ(rec.stats().dropped, 8U);  // the scan ring holds 32
+  EXPECT_EQ(rec.stats().dropped, 8U);  // the scan ring holds kScanRing
   rec.drain();
-  EXPECT_EQ(rec.stats().scans, 32U);
+  EXPECT_EQ(rec.stats().scans, Recorder::kScanRing);
   // The ring has room again.
   rec.scan(0, *scan, request, event);
   rec.drain();
-  EXPECT_EQ(rec.stats().scans, 33U);
+  EXPECT_EQ(rec.stats().scans, Recorder::kScanRing + 1);
   EXPECT_EQ(rec.stats().dropped, 8U);
 }
 
