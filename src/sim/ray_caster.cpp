@@ -78,6 +78,30 @@ void RayCaster::cast_ground(const Ray& ray, double& t_best, Hit& best) const {
   }
 }
 
+namespace {
+
+// Into an object's frame: rotate by -yaw about z.
+Eigen::Vector3d to_object_frame(const Eigen::Vector3d& v, double cos_yaw, double sin_yaw) {
+  return Eigen::Vector3d(cos_yaw * v.x() + sin_yaw * v.y(), -sin_yaw * v.x() + cos_yaw * v.y(),
+                         v.z());
+}
+
+// Back into the site frame: rotate by +yaw about z.
+Eigen::Vector3d from_object_frame(const Eigen::Vector3d& v, double cos_yaw, double sin_yaw) {
+  return Eigen::Vector3d(cos_yaw * v.x() - sin_yaw * v.y(), sin_yaw * v.x() + cos_yaw * v.y(),
+                         v.z());
+}
+
+}  // namespace
+
+RayCaster::ObjectPose RayCaster::object_pose(std::size_t i) const {
+  const std::atomic<double>* pose = &poses_[i * kPoseFields];
+  return {Eigen::Vector3d(pose[0].load(std::memory_order_relaxed),
+                          pose[1].load(std::memory_order_relaxed),
+                          pose[2].load(std::memory_order_relaxed)),
+          pose[3].load(std::memory_order_relaxed), pose[4].load(std::memory_order_relaxed)};
+}
+
 void RayCaster::cast_object(std::size_t i, const Eigen::Vector3d& lo, const Eigen::Vector3d& ld,
                             double cos_yaw, double sin_yaw, double& t_best, Hit& best) const {
   const Object& o = objects_[i];
@@ -94,35 +118,20 @@ void RayCaster::cast_object(std::size_t i, const Eigen::Vector3d& lo, const Eige
     best.reflectivity = parts_[p].reflectivity;
     Eigen::Vector3d n = Eigen::Vector3d::Zero();
     n[axis] = ld[axis] > 0.0 ? -1.0 : 1.0;
-    best.normal = Eigen::Vector3d(cos_yaw * n.x() - sin_yaw * n.y(),
-                                  sin_yaw * n.x() + cos_yaw * n.y(), n.z());
+    best.normal = from_object_frame(n, cos_yaw, sin_yaw);
   }
 }
-
-namespace {
-
-// Into an object's frame: rotate by -yaw about z.
-Eigen::Vector3d to_object_frame(const Eigen::Vector3d& v, double cos_yaw, double sin_yaw) {
-  return Eigen::Vector3d(cos_yaw * v.x() + sin_yaw * v.y(), -sin_yaw * v.x() + cos_yaw * v.y(),
-                         v.z());
-}
-
-}  // namespace
 
 Hit RayCaster::cast(const Ray& ray, double max_range_m) const {
   Hit best;
   double t_best = max_range_m;
   cast_ground(ray, t_best, best);
   for (std::size_t i = 0; i < objects_.size(); ++i) {
-    const std::atomic<double>* pose = &poses_[i * kPoseFields];
-    const Eigen::Vector3d position(pose[0].load(std::memory_order_relaxed),
-                                   pose[1].load(std::memory_order_relaxed),
-                                   pose[2].load(std::memory_order_relaxed));
-    const double cos_yaw = pose[3].load(std::memory_order_relaxed);
-    const double sin_yaw = pose[4].load(std::memory_order_relaxed);
-    const Eigen::Vector3d lo = to_object_frame(ray.origin - position, cos_yaw, sin_yaw);
-    const Eigen::Vector3d ld = to_object_frame(ray.direction, cos_yaw, sin_yaw);
-    cast_object(i, lo, ld, cos_yaw, sin_yaw, t_best, best);
+    const ObjectPose pose = object_pose(i);
+    const Eigen::Vector3d lo =
+        to_object_frame(ray.origin - pose.position, pose.cos_yaw, pose.sin_yaw);
+    const Eigen::Vector3d ld = to_object_frame(ray.direction, pose.cos_yaw, pose.sin_yaw);
+    cast_object(i, lo, ld, pose.cos_yaw, pose.sin_yaw, t_best, best);
   }
   return best;
 }
@@ -132,23 +141,16 @@ RayCaster::Fan::Fan(const RayCaster& caster, const Eigen::Vector3d& origin)
   if (fallback_) return;
   for (std::size_t i = 0; i < caster.objects_.size(); ++i) {
     const Object& o = caster.objects_[i];
-    const std::atomic<double>* pose = &caster.poses_[i * kPoseFields];
-    const Eigen::Vector3d position(pose[0].load(std::memory_order_relaxed),
-                                   pose[1].load(std::memory_order_relaxed),
-                                   pose[2].load(std::memory_order_relaxed));
+    const ObjectPose pose = caster.object_pose(i);
     Entry& e = entries_[i];
-    e.cos_yaw = pose[3].load(std::memory_order_relaxed);
-    e.sin_yaw = pose[4].load(std::memory_order_relaxed);
+    e.cos_yaw = pose.cos_yaw;
+    e.sin_yaw = pose.sin_yaw;
     // The same expression as cast()'s, so the narrow phase sees the same bits.
-    e.local_origin = to_object_frame(origin - position, e.cos_yaw, e.sin_yaw);
-    // The sphere around the object's bounding box; its centre into the site frame (rotate by +yaw
-    // about z, then translate).
+    e.local_origin = to_object_frame(origin - pose.position, e.cos_yaw, e.sin_yaw);
+    // The sphere around the object's bounding box, its centre in the site frame.
     const Eigen::Vector3d c = 0.5 * (o.bounds.min + o.bounds.max);
     const double sphere_radius = 0.5 * (o.bounds.max - o.bounds.min).norm();
-    const Eigen::Vector3d centre(position.x() + e.cos_yaw * c.x() - e.sin_yaw * c.y(),
-                                 position.y() + e.sin_yaw * c.x() + e.cos_yaw * c.y(),
-                                 position.z() + c.z());
-    e.to_centre = centre - origin;
+    e.to_centre = pose.position + from_object_frame(c, e.cos_yaw, e.sin_yaw) - origin;
     e.centre_dist2 = e.to_centre.squaredNorm();
     // 1 um (and a relative 1e-9) more than the box's half diagonal: the squared distance below is
     // exact to about 1e-16 * |to_centre|^2 (1e-13 m^2 at 30 m), the margin adds 2e-6 * radius

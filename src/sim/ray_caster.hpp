@@ -101,6 +101,12 @@ class RayCaster {
   };
   // Pose of object i: position x, y, z, cos(yaw), sin(yaw) at [5 i .. 5 i + 4].
   static constexpr std::size_t kPoseFields = 5;
+  struct ObjectPose {
+    Eigen::Vector3d position;
+    double cos_yaw, sin_yaw;
+  };
+  // Object i's pose as set_pose() last stored it (each field read once, relaxed).
+  [[nodiscard]] ObjectPose object_pose(std::size_t i) const;
   // The ground plane's hit of a ray, if nearer than t_best (which it then lowers).
   void cast_ground(const Ray& ray, double& t_best, Hit& best) const;
   // The boxes of object i for a ray already in its frame (local origin lo, direction ld, pose
