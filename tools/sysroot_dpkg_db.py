@@ -19,11 +19,11 @@ The build uses it through DPKG_ADMINDIR (cmake/packaging.cmake).
 Usage: sysroot_dpkg_db.py --debs DIR --prefix ROOT_PATH --admindir OUT
 """
 import argparse
+import io
 import pathlib
 import subprocess
 import sys
 import tarfile
-import io
 
 
 def control_fields(deb: pathlib.Path) -> str:
@@ -52,13 +52,17 @@ def file_list(deb: pathlib.Path, prefix: str) -> list[str]:
     return paths
 
 
-def control_file(deb: pathlib.Path, name: str) -> bytes | None:
+def control_files(deb: pathlib.Path, names: tuple[str, ...]) -> dict[str, bytes]:
+    """The named files of the package's control archive that it has, read in one pass."""
+    found = {}
     with tar_of(deb, "--ctrl-tarfile") as tar:
         for member in tar.getmembers():
-            if member.name.lstrip("./") == name and member.isfile():
+            name = member.name.lstrip("./")
+            if name in names and member.isfile():
                 extracted = tar.extractfile(member)
-                return extracted.read() if extracted else None
-    return None
+                if extracted:
+                    found[name] = extracted.read()
+    return found
 
 
 def main() -> int:
@@ -91,10 +95,8 @@ def main() -> int:
         # Status goes after Package, where dpkg writes it.
         stanzas.append("\n".join([lines[0], "Status: install ok installed"] + lines[1:]))
         (info / f"{name}.list").write_text("\n".join(file_list(deb, prefix)) + "\n")
-        for part in ("symbols", "shlibs"):
-            content = control_file(deb, part)
-            if content is not None:
-                (info / f"{name}.{part}").write_bytes(content)
+        for part, content in control_files(deb, ("symbols", "shlibs")).items():
+            (info / f"{name}.{part}").write_bytes(content)
     (args.admindir / "status").write_text("\n\n".join(stanzas) + "\n")
     foreign = sorted(architectures - {"all", "amd64"})
     (args.admindir / "arch").write_text("\n".join(["amd64"] + foreign) + "\n")
