@@ -34,11 +34,18 @@ forklift_layer(forklift_record
   PUBLIC_LIBS forklift_hokuyo forklift_hal
   PRIVATE_LIBS ZLIB::ZLIB)
 
+# safety: the supervisor, a layer of its own above the vehicle messages only, so its gates
+# (tools/coverage_safety.sh, tools/mutate_safety.py) build it and its tests and nothing else.
+file(GLOB SAFETY_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/safety/*.cpp)
+forklift_layer(forklift_safety
+  SOURCES ${SAFETY_SOURCES}
+  INCLUDE_DIRS ${CMAKE_CURRENT_SOURCE_DIR}
+  PUBLIC_LIBS forklift_vehicle)
+
 file(GLOB ESTIMATION_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/estimation/*.cpp)
 file(GLOB CONTROL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/control/*.cpp)
-file(GLOB SAFETY_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/safety/*.cpp)
 forklift_layer(forklift_control
-  SOURCES ${ESTIMATION_SOURCES} ${CONTROL_SOURCES} ${SAFETY_SOURCES}
+  SOURCES ${ESTIMATION_SOURCES} ${CONTROL_SOURCES}
   INCLUDE_DIRS ${CMAKE_CURRENT_SOURCE_DIR}
   PUBLIC_LIBS forklift_perception forklift_core forklift_vehicle Eigen3::Eigen
   PRIVATE_LIBS ${OMPL_LIBRARIES})
@@ -80,7 +87,7 @@ list(FILTER APP_SOURCES EXCLUDE REGEX ".*/main_forkliftd\\.cpp$")
 forklift_layer(forklift_app
   SOURCES ${APP_SOURCES}
   INCLUDE_DIRS ${CMAKE_CURRENT_SOURCE_DIR}
-  PUBLIC_LIBS forklift_mission forklift_control forklift_sim forklift_record forklift_estop forklift_mast_sensor forklift_core
+  PUBLIC_LIBS forklift_mission forklift_control forklift_safety forklift_sim forklift_record forklift_estop forklift_mast_sensor forklift_core
               forklift_hal forklift_hal_fake tomlplusplus::tomlplusplus spdlog::spdlog fmt::fmt nlohmann_json::nlohmann_json)
 
 add_executable(forkliftd app/main_forkliftd.cpp)

@@ -1,4 +1,4 @@
 forklift_test(unit_safety
   SOURCES supervisor_test.cpp
-  LIBS forklift_control
+  LIBS forklift_safety
   LABELS safety)
