@@ -10,6 +10,16 @@ option(FORKLIFT_WERROR "Treat warnings as errors" OFF)
 option(FORKLIFT_BUILD_TESTS "Build the tests" ON)
 option(FORKLIFT_BUILD_BENCH "Build the benchmarks" ON)
 set(FORKLIFT_SANITIZE "" CACHE STRING "Sanitizers: '', 'address,undefined' or 'thread'")
+# Unity builds: each target's sources compiled eight at a time, so the heavy headers (CLI11,
+# nlohmann-json, toml++, Eigen, GoogleTest) are parsed, and their inline code generated, once a
+# batch instead of once a file (docs/ci.md has the measurement). The release, sanitizer and
+# aarch64 presets use them; the debug preset and the safety gates compile file by file, which
+# also checks that every file includes what it uses.
+option(FORKLIFT_UNITY_BUILD "Compile each target's sources in batches (unity build)" OFF)
+if(FORKLIFT_UNITY_BUILD)
+  set(CMAKE_UNITY_BUILD ON)
+  set(CMAKE_UNITY_BUILD_BATCH_SIZE 8)
+endif()
 
 include(cmake/warnings.cmake)
 

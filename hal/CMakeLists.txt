@@ -14,3 +14,6 @@ forklift_layer(forklift_hal_fake
   SOURCES ${HAL_FAKE_SOURCES}
   INCLUDE_DIRS ${CMAKE_CURRENT_SOURCE_DIR}/include
   PUBLIC_LIBS forklift_hal)
+# Its endpoint class holds a type of the file's anonymous namespace, which a unity batch (where
+# the file is no longer the main file) would have to warn about.
+set_source_files_properties(fake/fake_can_bus.cpp PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)

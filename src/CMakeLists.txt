@@ -67,6 +67,9 @@ forklift_layer(forklift_sim
   PUBLIC_LIBS forklift_core forklift_vehicle forklift_hokuyo forklift_hal forklift_hal_fake
               tomlplusplus::tomlplusplus Eigen3::Eigen)
 target_link_libraries(forklift_sim PUBLIC forklift_mast_sensor PRIVATE PkgConfig::MODBUS)
+# Holds libmodbus contexts in a type of the file's anonymous namespace: compiled on its own in a
+# unity build (hal/CMakeLists.txt says why).
+set_source_files_properties(sim/sim_mast_sensor.cpp PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
 
 # The default campaign's scenarios, built into the binaries (app/campaign.cpp).
 set(CAMPAIGN_SCENARIOS campaign_ground_epal campaign_ground_gma campaign_truck_pickup

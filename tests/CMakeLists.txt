@@ -1,9 +1,17 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
-# forklift_test(NAME SOURCES... LIBS ...): one GoogleTest binary, its tests registered with ctest.
+# forklift_test(NAME [CONCURRENT] SOURCES... LIBS ... LABELS ...): one GoogleTest binary, its
+# tests registered with ctest. CONCURRENT marks a binary whose tests run threads or processes of
+# their own (servers, sessions, the daemon): the ThreadSanitizer stage of tools/dev test builds
+# those (target concurrent_tests) and runs them (label "concurrent"); the single-threaded
+# algorithm tests have nothing for it to find.
 function(forklift_test name)
-  cmake_parse_arguments(T "" "" "SOURCES;LIBS;LABELS" ${ARGN})
+  cmake_parse_arguments(T "CONCURRENT" "" "SOURCES;LIBS;LABELS" ${ARGN})
+  if(T_CONCURRENT)
+    list(APPEND T_LABELS concurrent)
+    set_property(GLOBAL APPEND PROPERTY FORKLIFT_CONCURRENT_TESTS ${name})
+  endif()
   add_executable(${name} ${T_SOURCES})
   target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest GTest::gmock GTest::gtest_main)
   target_compile_definitions(${name} PRIVATE FORKLIFT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
@@ -14,6 +22,9 @@ endfunction()
 add_subdirectory(unit)
 add_subdirectory(integration)
 add_subdirectory(kernel)
+add_custom_target(concurrent_tests)
+get_property(concurrent_tests GLOBAL PROPERTY FORKLIFT_CONCURRENT_TESTS)
+add_dependencies(concurrent_tests ${concurrent_tests})
 if(CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
   add_subdirectory(fuzz)
 endif()

@@ -12,10 +12,6 @@ constexpr double kGravity = 9.80665;
 constexpr double kPascalPerBar = 1e5;
 constexpr double kRadPerCentideg = std::numbers::pi / 18000.0;
 
-Error bad(const char* what) {
-  return Error{ErrorCode::kInvalidArgument, 0, what};
-}
-
 std::uint16_t saturate_u16(double v) {
   return static_cast<std::uint16_t>(std::clamp(std::lround(v), 0L, 65535L));
 }
@@ -23,15 +19,20 @@ std::uint16_t saturate_u16(double v) {
 }  // namespace
 
 Result<void> validate(const RegisterMap& map, const LoadCalibration& calibration) {
-  if (map.count == 0 || map.count > 125) return bad("mast sensor block must be 1..125 registers");
-  if (map.first + map.count > 65536) return bad("mast sensor block runs past register 65535");
+  if (map.count == 0 || map.count > 125)
+    return invalid_argument("mast sensor block must be 1..125 registers");
+  if (map.first + map.count > 65536)
+    return invalid_argument("mast sensor block runs past register 65535");
   for (const std::uint16_t offset : {map.lift_height, map.tilt, map.load_pressure, map.status}) {
-    if (offset >= map.count) return bad("mast sensor register offset outside the block");
+    if (offset >= map.count)
+      return invalid_argument("mast sensor register offset outside the block");
   }
-  if (!(map.pressure_bar_per_count > 0.0)) return bad("pressure scale must be positive");
-  if (!(calibration.piston_area_m2 > 0.0)) return bad("piston area must be positive");
-  if (!(calibration.force_ratio > 0.0)) return bad("force ratio must be positive");
-  if (!(calibration.tare_pressure_bar >= 0.0)) return bad("tare pressure must not be negative");
+  if (!(map.pressure_bar_per_count > 0.0))
+    return invalid_argument("pressure scale must be positive");
+  if (!(calibration.piston_area_m2 > 0.0)) return invalid_argument("piston area must be positive");
+  if (!(calibration.force_ratio > 0.0)) return invalid_argument("force ratio must be positive");
+  if (!(calibration.tare_pressure_bar >= 0.0))
+    return invalid_argument("tare pressure must not be negative");
   return ok();
 }
 
@@ -39,7 +40,8 @@ Result<MastSensorReading> decode_mast_registers(std::span<const std::uint16_t> r
                                                 const RegisterMap& map,
                                                 const LoadCalibration& calibration,
                                                 double stamp_s) {
-  if (regs.size() < map.count) return bad("fewer registers than the mast sensor block");
+  if (regs.size() < map.count)
+    return invalid_argument("fewer registers than the mast sensor block");
   MastSensorReading r;
   r.stamp_s = stamp_s;
   r.lift_height_m = regs[map.lift_height] * 1e-3;

@@ -14,14 +14,10 @@ namespace forklift::hal {
 
 namespace {
 
-Error bad(const char* what) {
-  return Error{ErrorCode::kInvalidArgument, 0, what};
-}
-
 Result<bool> parse_flag(std::string_view v) {
   if (v == "1" || v == "true" || v == "yes") return true;
   if (v == "0" || v == "false" || v == "no") return false;
-  return bad("a GPIO flag option takes 0 or 1 (active_low=1, edges=1)");
+  return invalid_argument("a GPIO flag option takes 0 or 1 (active_low=1, edges=1)");
 }
 
 Result<void> apply_option(GpioLineUrl& url, std::string_view key, std::string_view value) {
@@ -39,7 +35,7 @@ Result<void> apply_option(GpioLineUrl& url, std::string_view key, std::string_vi
     } else if (value == "pull-down") {
       url.bias = GpioBias::kPullDown;
     } else {
-      return bad("bias must be as-is, disable, pull-up or pull-down");
+      return invalid_argument("bias must be as-is, disable, pull-up or pull-down");
     }
   } else if (key == "drive") {
     if (value == "push-pull") {
@@ -49,7 +45,7 @@ Result<void> apply_option(GpioLineUrl& url, std::string_view key, std::string_vi
     } else if (value == "open-source") {
       url.drive = GpioDrive::kOpenSource;
     } else {
-      return bad("drive must be push-pull, open-drain or open-source");
+      return invalid_argument("drive must be push-pull, open-drain or open-source");
     }
   } else if (key == "edges") {
     if (value == "both") {
@@ -58,11 +54,11 @@ Result<void> apply_option(GpioLineUrl& url, std::string_view key, std::string_vi
       url.edges = false;
     } else {
       auto flag = parse_flag(value);
-      if (!flag) return bad("edges must be both or none");
+      if (!flag) return invalid_argument("edges must be both or none");
       url.edges = *flag;
     }
   } else {
-    return bad("unknown GPIO option: known are active_low, bias, drive and edges");
+    return invalid_argument("unknown GPIO option: known are active_low, bias, drive and edges");
   }
   return ok();
 }
@@ -134,15 +130,15 @@ Result<GpioLineUrl> parse_gpio_line_url(std::string_view text) {
   std::tie(rest, query) = split_url_query(rest);
   const std::size_t colon = rest.rfind(':');
   if (colon == std::string_view::npos) {
-    return bad("not a GPIO line: expected CHIP:OFFSET, e.g. gpiochip0:17");
+    return invalid_argument("not a GPIO line: expected CHIP:OFFSET, e.g. gpiochip0:17");
   }
   GpioLineUrl url;
   url.chip = std::string(rest.substr(0, colon));
-  if (url.chip.empty()) return bad("GPIO line without a chip: expected CHIP:OFFSET");
+  if (url.chip.empty()) return invalid_argument("GPIO line without a chip: expected CHIP:OFFSET");
   const std::string_view digits = rest.substr(colon + 1);
   const auto [ptr, ec] = std::from_chars(digits.data(), digits.data() + digits.size(), url.offset);
   if (digits.empty() || ec != std::errc{} || ptr != digits.data() + digits.size()) {
-    return bad("GPIO line offset must be a whole number, e.g. gpiochip0:17");
+    return invalid_argument("GPIO line offset must be a whole number, e.g. gpiochip0:17");
   }
   if (auto r = for_each_url_option(query,
                                    [&url](std::string_view key, std::string_view value) {
@@ -152,19 +148,20 @@ Result<GpioLineUrl> parse_gpio_line_url(std::string_view text) {
     return r.error();
   }
   if (url.edges && url.drive != GpioDrive::kPushPull) {
-    return bad("edges are for inputs and drive for outputs: not both on one line");
+    return invalid_argument("edges are for inputs and drive for outputs: not both on one line");
   }
   return url;
 }
 
 Result<std::unique_ptr<GpiodLines>> GpiodLines::open(std::span<const GpioLineRequest> lines,
                                                      const char* consumer) {
-  if (lines.empty()) return bad("no GPIO lines to open");
+  if (lines.empty()) return invalid_argument("no GPIO lines to open");
   const std::string& chip_name = lines.front().url.chip;
   for (const GpioLineRequest& r : lines) {
-    if (r.url.chip != chip_name) return bad("all lines of one GpiodLines must be on one chip");
+    if (r.url.chip != chip_name)
+      return invalid_argument("all lines of one GpiodLines must be on one chip");
     if (r.direction != GpioDirection::kInput && r.url.edges) {
-      return bad("edge events only on input lines");
+      return invalid_argument("edge events only on input lines");
     }
   }
   gpiod_chip* chip = gpiod_chip_open_lookup(chip_name.c_str());
@@ -239,15 +236,15 @@ GpiodLines::~GpiodLines() {
 }
 
 Result<bool> GpiodLines::read(std::size_t index) {
-  if (index >= lines_.size()) return bad("GPIO line index out of range");
+  if (index >= lines_.size()) return invalid_argument("GPIO line index out of range");
   const int v = gpiod_line_get_value(lines_[index].line);
   if (v < 0) return Error{ErrorCode::kIo, errno, "GPIO line read failed"};
   return v != 0;
 }
 
 Result<void> GpiodLines::write(std::size_t index, bool value) {
-  if (index >= lines_.size()) return bad("GPIO line index out of range");
-  if (!lines_[index].output) return bad("GPIO line was requested as an input");
+  if (index >= lines_.size()) return invalid_argument("GPIO line index out of range");
+  if (!lines_[index].output) return invalid_argument("GPIO line was requested as an input");
   if (gpiod_line_set_value(lines_[index].line, value ? 1 : 0) != 0) {
     return Error{ErrorCode::kIo, errno, "GPIO line write failed"};
   }
@@ -255,7 +252,7 @@ Result<void> GpiodLines::write(std::size_t index, bool value) {
 }
 
 Result<std::size_t> GpiodLines::take_edges(std::size_t index) {
-  if (index >= lines_.size()) return bad("GPIO line index out of range");
+  if (index >= lines_.size()) return invalid_argument("GPIO line index out of range");
   if (!lines_[index].events) {
     return Error{ErrorCode::kNotSupported, 0, "GPIO line was opened without edges=both"};
   }

@@ -44,10 +44,6 @@ const char* modbus_exception_name(std::uint8_t code) {
 
 namespace {
 
-Error bad(const char* what) {
-  return Error{ErrorCode::kInvalidArgument, 0, what};
-}
-
 template <typename T>
 bool parse_number(std::string_view text, T& out) {
   const auto [ptr, ec] = std::from_chars(text.data(), text.data() + text.size(), out);
@@ -59,34 +55,37 @@ Result<void> apply_option(ModbusUrl& url, std::string_view key, std::string_view
   if (key == "timeout_ms") {
     int ms = 0;
     if (!parse_number(value, ms) || ms <= 0 || ms > 60000) {
-      return bad("timeout_ms must be a whole number of milliseconds in 1..60000");
+      return invalid_argument("timeout_ms must be a whole number of milliseconds in 1..60000");
     }
     url.response_timeout_s = ms / 1000.0;
   } else if ((rtu && key == "slave") || (!rtu && key == "unit")) {
     int unit = 0;
     if (!parse_number(value, unit) || unit < (rtu ? 1 : 0) || unit > (rtu ? 247 : 255)) {
-      return bad(rtu ? "slave must be an address in 1..247" : "unit must be an id in 0..255");
+      return invalid_argument(rtu ? "slave must be an address in 1..247"
+                                  : "unit must be an id in 0..255");
     }
     url.unit = unit;
   } else if (rtu && key == "baud") {
     if (!parse_number(value, url.baud) || url.baud <= 0) {
-      return bad("baud must be a positive whole number, e.g. baud=19200");
+      return invalid_argument("baud must be a positive whole number, e.g. baud=19200");
     }
   } else if (rtu && key == "parity") {
-    if (value != "N" && value != "E" && value != "O") return bad("parity must be N, E or O");
+    if (value != "N" && value != "E" && value != "O")
+      return invalid_argument("parity must be N, E or O");
     url.parity = value.front();
   } else if (rtu && key == "data") {
     if (!parse_number(value, url.data_bits) || url.data_bits < 5 || url.data_bits > 8) {
-      return bad("data must be 5, 6, 7 or 8 bits");
+      return invalid_argument("data must be 5, 6, 7 or 8 bits");
     }
   } else if (rtu && key == "stop") {
     if (!parse_number(value, url.stop_bits) || (url.stop_bits != 1 && url.stop_bits != 2)) {
-      return bad("stop must be 1 or 2 bits");
+      return invalid_argument("stop must be 1 or 2 bits");
     }
   } else {
-    return bad(rtu ? "unknown modbus-rtu option: known are baud, slave, parity, data, stop, "
-                     "timeout_ms"
-                   : "unknown modbus-tcp option: known are unit and timeout_ms");
+    return invalid_argument(
+        rtu ? "unknown modbus-rtu option: known are baud, slave, parity, data, stop, "
+              "timeout_ms"
+            : "unknown modbus-tcp option: known are unit and timeout_ms");
   }
   return ok();
 }
@@ -109,7 +108,8 @@ std::string ModbusUrl::to_string() const {
 Result<ModbusUrl> parse_modbus_url(std::string_view text) {
   const std::size_t sep = text.find("://");
   if (sep == std::string_view::npos) {
-    return bad("not a Modbus URL: expected modbus-rtu:///dev/ttyUSB0?... or modbus-tcp://HOST:502");
+    return invalid_argument(
+        "not a Modbus URL: expected modbus-rtu:///dev/ttyUSB0?... or modbus-tcp://HOST:502");
   }
   const std::string_view scheme = text.substr(0, sep);
   std::string_view rest = text.substr(sep + 3);
@@ -119,7 +119,8 @@ Result<ModbusUrl> parse_modbus_url(std::string_view text) {
   if (scheme == "modbus-rtu") {
     url.kind = ModbusUrl::Kind::kRtu;
     if (rest.empty() || rest.front() != '/') {
-      return bad("modbus-rtu URL needs an absolute device path: modbus-rtu:///dev/ttyUSB0");
+      return invalid_argument(
+          "modbus-rtu URL needs an absolute device path: modbus-rtu:///dev/ttyUSB0");
     }
     url.path = std::string(rest);
   } else if (scheme == "modbus-tcp") {
@@ -129,28 +130,32 @@ Result<ModbusUrl> parse_modbus_url(std::string_view text) {
     std::string_view port;
     if (!rest.empty() && rest.front() == '[') {
       const std::size_t close = rest.find(']');
-      if (close == std::string_view::npos) return bad("IPv6 address without its closing ']'");
+      if (close == std::string_view::npos)
+        return invalid_argument("IPv6 address without its closing ']'");
       host = rest.substr(1, close - 1);
       const std::string_view after = rest.substr(close + 1);
       if (!after.empty()) {
-        if (after.front() != ':') return bad("expected ':PORT' after the IPv6 address");
+        if (after.front() != ':')
+          return invalid_argument("expected ':PORT' after the IPv6 address");
         port = after.substr(1);
-        if (port.empty()) return bad("empty port after ':'");
+        if (port.empty()) return invalid_argument("empty port after ':'");
       }
     } else if (const std::size_t colon = rest.rfind(':'); colon != std::string_view::npos) {
       host = rest.substr(0, colon);
       port = rest.substr(colon + 1);
-      if (port.empty()) return bad("empty port after ':'");
+      if (port.empty()) return invalid_argument("empty port after ':'");
     }
-    if (host.empty()) return bad("modbus-tcp URL without a host: expected modbus-tcp://HOST:502");
+    if (host.empty())
+      return invalid_argument("modbus-tcp URL without a host: expected modbus-tcp://HOST:502");
     url.host = std::string(host);
     if (!port.empty()) {
       int p = 0;
-      if (!parse_number(port, p) || p < 1 || p > 65535) return bad("port must be in 1..65535");
+      if (!parse_number(port, p) || p < 1 || p > 65535)
+        return invalid_argument("port must be in 1..65535");
       url.port = static_cast<std::uint16_t>(p);
     }
   } else {
-    return bad("unknown Modbus scheme: expected modbus-rtu:// or modbus-tcp://");
+    return invalid_argument("unknown Modbus scheme: expected modbus-rtu:// or modbus-tcp://");
   }
   if (auto r = for_each_url_option(query,
                                    [&url](std::string_view key, std::string_view value) {
@@ -272,7 +277,7 @@ Result<void> LibmodbusClient::request(Call&& call) {
 Result<void> LibmodbusClient::read_input_registers(std::uint16_t address,
                                                    std::span<std::uint16_t> out) {
   if (out.empty() || out.size() > MODBUS_MAX_READ_REGISTERS) {
-    return bad("a Modbus read takes 1..125 registers");
+    return invalid_argument("a Modbus read takes 1..125 registers");
   }
   return request([&] {
     return modbus_read_input_registers(ctx_, address, static_cast<int>(out.size()), out.data());
@@ -282,7 +287,7 @@ Result<void> LibmodbusClient::read_input_registers(std::uint16_t address,
 Result<void> LibmodbusClient::read_holding_registers(std::uint16_t address,
                                                      std::span<std::uint16_t> out) {
   if (out.empty() || out.size() > MODBUS_MAX_READ_REGISTERS) {
-    return bad("a Modbus read takes 1..125 registers");
+    return invalid_argument("a Modbus read takes 1..125 registers");
   }
   return request([&] {
     return modbus_read_registers(ctx_, address, static_cast<int>(out.size()), out.data());

@@ -16,6 +16,7 @@
 #include "app/sim_lidar_feed.hpp"
 #include "core/event_log.hpp"
 #include "default_campaign.hpp"
+#include "geometry/pose2.hpp"
 #include "hal/fake/fake_can_bus.hpp"
 #include "hal/fake/virtual_clock.hpp"
 #include "sim/lidar_model.hpp"
@@ -30,7 +31,7 @@ namespace {
 constexpr double kStepS = 0.005;  // the truck and the world: 200 Hz
 constexpr double kEngageS = 1.0;  // the supervisor's start-up and the enable edge
 constexpr double kSettleS = 0.5;  // after the mission ends, the truck stops
-constexpr double kRadToDeg = 180.0 / M_PI;
+using geometry::kRadToDeg;
 
 const char* pallet_type_name(const sim::Scenario& s) {
   if (!s.pallet) return "none";

@@ -14,14 +14,15 @@
 #include <numbers>
 #include <stdexcept>
 
+#include "geometry/pose2.hpp"
 #include "sim/scene.hpp"
 
 namespace forklift::app {
 
 namespace {
 
+using geometry::kRadToDeg;
 using nlohmann::json;
-constexpr double kRadToDeg = 180.0 / std::numbers::pi;
 
 // ---------------------------------------------------------------------------------------------
 // Statistics
@@ -891,8 +892,8 @@ std::string rerun_command(const json& failure) {
   // controller.
   const std::string controller = str_or(failure, "controller", "");
   return fmt::format(
-      "forkliftctl sim campaign --scenario {} --trial {} --seed {}{} --trace trace.jsonl",
-      scenario, failure.value("trial", -1),
+      "forkliftctl sim campaign --scenario {} --trial {} --seed {}{} --trace trace.jsonl", scenario,
+      failure.value("trial", -1),
       failure.value("campaign_seed", failure.value("seed", std::uint64_t{0})),
       controller.empty() ? std::string() : " --controller " + controller);
 }

@@ -7,10 +7,12 @@
 #include <stdexcept>
 #include <string>
 
+#include "geometry/pose2.hpp"
+
 namespace forklift::app {
 
 namespace {
-constexpr double kDegToRad = std::numbers::pi / 180.0;
+using geometry::kDegToRad;
 }  // namespace
 
 control::OperatorCommand operator_command(const nlohmann::json& r, const BenchSection& bench) {

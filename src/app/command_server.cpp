@@ -34,7 +34,7 @@ sockaddr_un unix_address(const std::string& path) {
 }
 
 // Writes all of `text`, waiting for room; false when the peer went away.
-bool write_all(int fd, const std::string& text) {
+bool send_all(int fd, const std::string& text) {
   std::size_t done = 0;
   while (done < text.size()) {
     const ssize_t n = ::send(fd, text.data() + done, text.size() - done, MSG_NOSIGNAL);
@@ -380,7 +380,7 @@ nlohmann::json send_request(const std::string& path, const nlohmann::json& reque
     throw std::runtime_error(std::string(error.what()) +
                              " (the packaged service lets members of group forkliftd in)");
   }
-  if (!write_all(fd, request.dump() + "\n")) throw sys_error("sending to " + path);
+  if (!send_all(fd, request.dump() + "\n")) throw sys_error("sending to " + path);
   std::string reply;
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
   while (reply.find('\n') == std::string::npos) {

@@ -3,10 +3,12 @@
 #include <algorithm>
 #include <cmath>
 
+#include "geometry/pose2.hpp"
+
 namespace forklift::app {
 
 namespace {
-constexpr double kDegToRad = M_PI / 180.0;
+using geometry::kDegToRad;
 }  // namespace
 
 ControlLoopParams loop_params(const Config& c) {
@@ -55,8 +57,7 @@ mission::MissionConfig mission_config(const Config& c, const ControlLoopParams& 
   m.tracker.max_steer_rad = std::min(m.tracker.max_steer_rad, p.safety_limits.max_steer_rad);
   m.travel_speed_mps = std::min(c.mission.travel_speed_mps, p.safety_limits.max_speed_mps[0]);
   m.approach_speed_mps = std::min(c.mission.approach_speed_mps, p.safety_limits.max_speed_mps[1]);
-  m.insertion_speed_mps =
-      std::min(c.mission.insertion_speed_mps, p.safety_limits.max_speed_mps[2]);
+  m.insertion_speed_mps = std::min(c.mission.insertion_speed_mps, p.safety_limits.max_speed_mps[2]);
   m.tracker.max_speed_mps = std::min(m.tracker.max_speed_mps, m.approach_speed_mps);
   m.max_lift_mps = std::min(m.max_lift_mps, p.safety_limits.max_lift_mps);
   m.bed_prior.nominal_height_m = c.mission.nominal_bed_height_m;

@@ -246,7 +246,7 @@ nlohmann::json SimWorld::status_json() {
   const auto finite_or_null = [](double v) {
     return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr);
   };
-  constexpr double kRadToDeg = 180.0 / M_PI;
+  using geometry::kRadToDeg;
   nlohmann::json lidars = nlohmann::json::object();
   for (const SimLidar& l : lidars_) {
     const sim::SimHokuyoServerStats st = l.server->stats();

@@ -3,13 +3,14 @@
 #include <cmath>
 
 #include "forklift_version.hpp"
+#include "geometry/pose2.hpp"
 #include "hal/clock.hpp"
 
 namespace forklift::app {
 
 namespace {
 
-constexpr double kRadToDeg = 180.0 / M_PI;
+using geometry::kRadToDeg;
 
 nlohmann::json summary(const core::StatSummary& s) {
   return {{"p50", s.p50},   {"p99", s.p99},       {"max", s.max},    {"min", s.min},
@@ -79,27 +80,28 @@ nlohmann::json mast_sensor_json(const StatusContext& ctx, const LoopStatus& st) 
 nlohmann::json mission_to_json(const LoopStatus& st) {
   const mission::MissionStatus& m = st.mission;
   const mission::Directive& d = m.directive;
-  nlohmann::json out = {
-      {"state", mission::to_string(m.state)},
-      {"phase", mission::to_string(m.phase)},
-      {"active", st.mission_active},
-      {"missions", m.missions},
-      {"for_s", m.missions > 0 ? st.stamp_s - m.state_since_s : 0.0},
-      {"controller", m.controller},
-      {"directive",
-       {{"action", mission::to_string(d.action)},
-        {"support", mission::to_string(d.support)},
-        {"voi", {d.voi.x_m, d.voi.y_m, d.voi_radius_m}}}},
-      {"carrying", m.carrying},
-      {"tips_to_face_m", m.tips_to_face_m},
-      {"cross_track_m", m.cross_track_m},
-      {"heading_error_deg", m.heading_error_rad * kRadToDeg},
-      {"tine_target_m", m.tine_target_m},
-      {"plans", m.plans},
-      {"manoeuvre_cusps", m.manoeuvre_cusps},
-      {"align_attempts", m.align_attempts},
-      {"detections", {{"pallet", st.pallet_detections}, {"bed", st.bed_detections},
-                      {"unplaced", st.unplaced_detections}}}};
+  nlohmann::json out = {{"state", mission::to_string(m.state)},
+                        {"phase", mission::to_string(m.phase)},
+                        {"active", st.mission_active},
+                        {"missions", m.missions},
+                        {"for_s", m.missions > 0 ? st.stamp_s - m.state_since_s : 0.0},
+                        {"controller", m.controller},
+                        {"directive",
+                         {{"action", mission::to_string(d.action)},
+                          {"support", mission::to_string(d.support)},
+                          {"voi", {d.voi.x_m, d.voi.y_m, d.voi_radius_m}}}},
+                        {"carrying", m.carrying},
+                        {"tips_to_face_m", m.tips_to_face_m},
+                        {"cross_track_m", m.cross_track_m},
+                        {"heading_error_deg", m.heading_error_rad * kRadToDeg},
+                        {"tine_target_m", m.tine_target_m},
+                        {"plans", m.plans},
+                        {"manoeuvre_cusps", m.manoeuvre_cusps},
+                        {"align_attempts", m.align_attempts},
+                        {"detections",
+                         {{"pallet", st.pallet_detections},
+                          {"bed", st.bed_detections},
+                          {"unplaced", st.unplaced_detections}}}};
   if (m.state == mission::State::kFailed || m.state == mission::State::kAborted) {
     out["failure"] = {{"reason", m.failure}, {"state", mission::to_string(m.failed_in)}};
   }
@@ -195,31 +197,31 @@ nlohmann::json status_to_json(const StatusContext& ctx, const LoopStatus& st,
                    {"late_cycles", st.late_cycles},
                    {"since_s", st.safety_since_s},
                    {"for_s", st.stamp_s - st.safety_since_s}};
-  out["vehicle"] = {{"mode", vehicle::to_string(fb.system.mode)},
-                    {"reason", vehicle::to_string(fb.system.reason)},
-                    {"estop", fb.system.estop},
-                    {"override_active", fb.system.override_active},
-                    {"override_latched", fb.system.override_latched},
-                    {"enabled", st.enable_sent},
-                    {"speed_mps", fb.wheel.speed_mps},
-                    {"encoder_ticks", fb.wheel.encoder_ticks},
-                    {"steer_deg", fb.steering.angle_rad * kRadToDeg},
-                    {"steer_cmd_deg", fb.steering.commanded_angle_rad * kRadToDeg},
-                    {"yaw_rate_radps", fb.yaw.yaw_rate_radps},
-                    {"mast_height_m", fb.mast.height_m},
-                    {"mast_tilt_deg", fb.mast.tilt_angle_rad * kRadToDeg},
-                    {"lift_mps", fb.mast.lift_velocity_mps},
-                    {"last_command_age_s", fb.system.last_command_age_s},
-                    {"feedback_age_s", fb.wheel_rx_s > 0.0 ? now - fb.wheel_rx_s : -1.0},
-                    {"odometry",
-                     {{"x_m", st.odometry.x_m},
-                      {"y_m", st.odometry.y_m},
-                      {"yaw_deg", st.odometry.yaw_rad * kRadToDeg},
-                      {"distance_m", st.odometry_distance_m},
-                      {"sigma_xy_m", std::sqrt(st.odometry_covariance(0, 0) +
-                                               st.odometry_covariance(1, 1))},
-                      {"sigma_yaw_deg", std::sqrt(st.odometry_covariance(2, 2)) * kRadToDeg},
-                      {"gyro_bias_dps", st.gyro_bias_radps * kRadToDeg}}}};
+  out["vehicle"] = {
+      {"mode", vehicle::to_string(fb.system.mode)},
+      {"reason", vehicle::to_string(fb.system.reason)},
+      {"estop", fb.system.estop},
+      {"override_active", fb.system.override_active},
+      {"override_latched", fb.system.override_latched},
+      {"enabled", st.enable_sent},
+      {"speed_mps", fb.wheel.speed_mps},
+      {"encoder_ticks", fb.wheel.encoder_ticks},
+      {"steer_deg", fb.steering.angle_rad * kRadToDeg},
+      {"steer_cmd_deg", fb.steering.commanded_angle_rad * kRadToDeg},
+      {"yaw_rate_radps", fb.yaw.yaw_rate_radps},
+      {"mast_height_m", fb.mast.height_m},
+      {"mast_tilt_deg", fb.mast.tilt_angle_rad * kRadToDeg},
+      {"lift_mps", fb.mast.lift_velocity_mps},
+      {"last_command_age_s", fb.system.last_command_age_s},
+      {"feedback_age_s", fb.wheel_rx_s > 0.0 ? now - fb.wheel_rx_s : -1.0},
+      {"odometry",
+       {{"x_m", st.odometry.x_m},
+        {"y_m", st.odometry.y_m},
+        {"yaw_deg", st.odometry.yaw_rad * kRadToDeg},
+        {"distance_m", st.odometry_distance_m},
+        {"sigma_xy_m", std::sqrt(st.odometry_covariance(0, 0) + st.odometry_covariance(1, 1))},
+        {"sigma_yaw_deg", std::sqrt(st.odometry_covariance(2, 2)) * kRadToDeg},
+        {"gyro_bias_dps", st.gyro_bias_radps * kRadToDeg}}}};
   out["mission"] = mission_to_json(st);
   out["command"] = {{"jog_remaining_s", st.jog_remaining_s},
                     {"speed_mps", st.setpoint.motion ? st.setpoint.speed_mps : 0.0},

@@ -34,16 +34,8 @@
 namespace forklift::control {
 namespace {
 
-Error invalid(const char* what) {
-  return Error{ErrorCode::kInvalidArgument, 0, what};
-}
-
 bool positive(double x) {
   return std::isfinite(x) && x > 0.0;
-}
-
-bool finite(const geometry::Pose2& p) {
-  return std::isfinite(p.x_m) && std::isfinite(p.y_m) && std::isfinite(p.yaw_rad);
 }
 
 // Overlap of the intervals [a0, a1] and [b0, b1].
@@ -65,35 +57,35 @@ double ramp_down(double value, double slow, double stop) {
 }  // namespace
 
 Result<void> validate(const PathTrackerConfig& c) {
-  if (!positive(c.wheelbase_m)) return invalid("wheelbase must be > 0");
+  if (!positive(c.wheelbase_m)) return invalid_argument("wheelbase must be > 0");
   if (!positive(c.max_steer_rad) || c.max_steer_rad >= 1.5) {
-    return invalid("max steer must be in (0, 1.5) rad");
+    return invalid_argument("max steer must be in (0, 1.5) rad");
   }
-  if (!positive(c.max_steer_rate_radps)) return invalid("max steer rate must be > 0");
+  if (!positive(c.max_steer_rate_radps)) return invalid_argument("max steer rate must be > 0");
   for (const TrackingGains* g : {&c.forward, &c.reverse}) {
     if (!positive(g->k_y) || !positive(g->k_theta) || !std::isfinite(g->point_ahead_m)) {
-      return invalid("tracking gains must be > 0");
+      return invalid_argument("tracking gains must be > 0");
     }
   }
   if (c.forward.point_ahead_m * c.forward.k_y + c.forward.k_theta <= 0.0) {
-    return invalid("forward point must be ahead of -k_theta/k_y");
+    return invalid_argument("forward point must be ahead of -k_theta/k_y");
   }
   if (c.reverse.point_ahead_m * c.reverse.k_y + c.reverse.k_theta >= 0.0) {
-    return invalid("reverse point must be behind the axle by more than k_theta/k_y");
+    return invalid_argument("reverse point must be behind the axle by more than k_theta/k_y");
   }
   if (!positive(c.max_speed_mps) || !positive(c.accel_mps2) || !positive(c.decel_mps2) ||
       !positive(c.creep_speed_mps) || c.creep_speed_mps > c.max_speed_mps) {
-    return invalid("speeds and accelerations must be > 0, creep <= max");
+    return invalid_argument("speeds and accelerations must be > 0, creep <= max");
   }
   if (!positive(c.stop_tolerance_m) || !positive(c.standstill_speed_mps) ||
       !(std::isfinite(c.speed_lag_s) && c.speed_lag_s >= 0.0)) {
-    return invalid("stop tolerance and standstill speed must be > 0, lag >= 0");
+    return invalid_argument("stop tolerance and standstill speed must be > 0, lag >= 0");
   }
   if (!positive(c.max_lateral_accel_mps2) || !(c.curvature_preview_m >= 0.0) ||
       !(c.feedforward_window_m >= 0.0) || !(c.feedforward_lead_s >= 0.0) ||
       !(c.steer_preview_m >= 0.0) || !(c.steer_error_slow_rad >= 0.0) ||
       !(c.steer_error_stop_rad >= c.steer_error_slow_rad) || c.search_window_samples == 0) {
-    return invalid("curvature, preview and steer-error limits out of range");
+    return invalid_argument("curvature, preview and steer-error limits out of range");
   }
   return ok();
 }

@@ -20,14 +20,6 @@ constexpr double kEmptySegment = 1e-12;
 // when the goal is absurdly far; no manoeuvre of a truck is 10^4 radii long.
 constexpr double kMaxRadiiApart = 1e4;
 
-Error invalid(const char* what) {
-  return Error{ErrorCode::kInvalidArgument, 0, what};
-}
-
-bool finite(const geometry::Pose2& p) {
-  return std::isfinite(p.x_m) && std::isfinite(p.y_m) && std::isfinite(p.yaw_rad);
-}
-
 bool empty_segment(const RsSpace::ReedsSheppPath& path, int i) {
   return path.type_[i] == RsSpace::RS_NOP || std::abs(path.length_[i]) < kEmptySegment;
 }
@@ -82,17 +74,19 @@ Result<void> plan_reeds_shepp(const geometry::Pose2& start_axle, const geometry:
   out.count = 0;
   out.length_m = 0.0;
   out.cusps = 0;
-  if (!finite(start_axle) || !finite(goal_axle)) return invalid("pose is not finite");
+  if (!finite(start_axle) || !finite(goal_axle)) return invalid_argument("pose is not finite");
   const double radius = options.turning_radius_m;
   const double step = options.step_m;
-  if (!(std::isfinite(radius) && radius > 0.0)) return invalid("turning radius must be > 0");
-  if (!(std::isfinite(step) && step > 0.0)) return invalid("sample step must be > 0");
+  if (!(std::isfinite(radius) && radius > 0.0))
+    return invalid_argument("turning radius must be > 0");
+  if (!(std::isfinite(step) && step > 0.0)) return invalid_argument("sample step must be > 0");
   // A path is at least as long as the straight line, so a far goal fails before OMPL sees it.
   const double apart_m = std::hypot(goal_axle.x_m - start_axle.x_m, goal_axle.y_m - start_axle.y_m);
   if (apart_m > static_cast<double>(kMaxPathSamples - 1) * step) {
-    return invalid("path needs more than kMaxPathSamples samples");
+    return invalid_argument("path needs more than kMaxPathSamples samples");
   }
-  if (apart_m > kMaxRadiiApart * radius) return invalid("goal too far for the turning radius");
+  if (apart_m > kMaxRadiiApart * radius)
+    return invalid_argument("goal too far for the turning radius");
 
   // The space needs no bounds: interpolation only wraps the yaw.
   const auto space = std::make_shared<RsSpace>(radius);
@@ -101,7 +95,7 @@ Result<void> plan_reeds_shepp(const geometry::Pose2& start_axle, const geometry:
   set_state(*to, goal_axle);
   const RsSpace::ReedsSheppPath rs = space->reedsShepp(from.get(), to.get());
   if (samples_needed(rs, radius, step) > static_cast<double>(kMaxPathSamples)) {
-    return invalid("path needs more than kMaxPathSamples samples");
+    return invalid_argument("path needs more than kMaxPathSamples samples");
   }
 
   // Walk the segments, sampling each one evenly so that its ends (the cusps among them) are

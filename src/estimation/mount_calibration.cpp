@@ -30,14 +30,6 @@ constexpr double kCostRounding = 1e-12;
 constexpr double kStillM = 1e-6;
 constexpr double kStillRad = 1e-7;
 
-Error invalid(const char* what) {
-  return Error{ErrorCode::kInvalidArgument, 0, what};
-}
-
-bool finite(const geometry::Pose2& p) {
-  return std::isfinite(p.x_m) && std::isfinite(p.y_m) && std::isfinite(p.yaw_rad);
-}
-
 bool finite(const MountObservation& o) {
   return std::isfinite(o.stamp_s) && finite(o.vehicle) && finite(o.detection) &&
          std::isfinite(o.mast.height_m) && std::isfinite(o.mast.tilt_rad);
@@ -406,9 +398,9 @@ Result<ParamVector> solve(const Normal& n, double lambda) {
   ParamMatrix damped = n.h;
   damped.diagonal() *= 1.0 + lambda;
   const Eigen::LDLT<ParamMatrix> ldlt(damped);
-  if (ldlt.info() != Eigen::Success) return invalid(kMountSingular);
+  if (ldlt.info() != Eigen::Success) return invalid_argument(kMountSingular);
   const ParamVector step = ldlt.solve(-n.g);
-  if (!step.allFinite()) return invalid(kMountSingular);
+  if (!step.allFinite()) return invalid_argument(kMountSingular);
   return step;
 }
 
@@ -439,11 +431,12 @@ Result<std::optional<ParamVector>> damped_step(const std::vector<Prepared>& obs,
 Result<MountCalibration> calibrate_mount(std::span<const MountObservation> observations,
                                          const geometry::Mount& nominal,
                                          const MountCalibrationConfig& config) {
-  if (!valid(config)) return invalid(kMountBadConfig);
-  if (observations.size() < config.min_observations) return invalid(kMountTooFewObservations);
+  if (!valid(config)) return invalid_argument(kMountBadConfig);
+  if (observations.size() < config.min_observations)
+    return invalid_argument(kMountTooFewObservations);
   if (!std::all_of(observations.begin(), observations.end(),
                    [](const MountObservation& o) { return finite(o); })) {
-    return invalid(kMountNonFinite);
+    return invalid_argument(kMountNonFinite);
   }
 
   std::vector<Prepared> obs;
@@ -467,7 +460,7 @@ Result<MountCalibration> calibrate_mount(std::span<const MountObservation> obser
   MountCalibration out;
   for (out.iterations = 1; out.iterations <= config.max_iterations; ++out.iterations) {
     const Normal n = normal_equations(obs, th, rejecting, config, weights, vehicles);
-    if (n.used < config.min_observations) return invalid(kMountTooManyOutliers);
+    if (n.used < config.min_observations) return invalid_argument(kMountTooManyOutliers);
     // Settled when the undamped (Gauss-Newton) step is below the tolerance (a damped step can be
     // small only because the damping is large), or when what it promises to take off the cost is
     // below the cost's rounding: along a direction the data hold weakly (a correction held by its
@@ -499,11 +492,12 @@ Result<MountCalibration> calibrate_mount(std::span<const MountObservation> obser
   // The covariance of the estimate: the inverse of the undamped normal matrix at the solution.
   const Normal n = normal_equations(obs, th, rejecting, config, weights, vehicles);
   const Eigen::LDLT<ParamMatrix> solver(n.h);
-  if (solver.info() != Eigen::Success) return invalid(kMountSingular);
+  if (solver.info() != Eigen::Success) return invalid_argument(kMountSingular);
   const ParamMatrix covariance = solver.solve(ParamMatrix::Identity());
-  if (!covariance.allFinite()) return invalid(kMountSingular);
+  if (!covariance.allFinite()) return invalid_argument(kMountSingular);
   summarise(obs, weights, th, covariance, config, vehicles, out);
-  if (out.observations_used < config.min_observations) return invalid(kMountTooManyOutliers);
+  if (out.observations_used < config.min_observations)
+    return invalid_argument(kMountTooManyOutliers);
   return out;
 }
 

@@ -9,7 +9,7 @@ namespace forklift::estimation {
 
 namespace {
 
-double sq(double v) {
+double squared(double v) {
   return v * v;
 }
 
@@ -62,7 +62,8 @@ void TruckBedFilter::initialise_from_voi(const geometry::Point2& voi, const geom
   const double rho = std::cos(yaw) * voi.x_m + std::sin(yaw) * voi.y_m - prior.edge_before_voi_m;
   x_ << prior.nominal_height_m, rho, yaw;
   prior_yaw_ = yaw;
-  p_ = Eigen::Vector3d(sq(prior.sigma_height_m), sq(prior.sigma_edge_m), sq(prior.sigma_yaw_rad))
+  p_ = Eigen::Vector3d(squared(prior.sigma_height_m), squared(prior.sigma_edge_m),
+                       squared(prior.sigma_yaw_rad))
            .asDiagonal();
   initialised_ = true;
   rejections_in_a_row_ = 0;
@@ -80,15 +81,16 @@ void TruckBedFilter::initialise(const BedMeasurement& m) {
       std::cos(yaw) * 0.5 * (m.left.x_m + m.right.x_m) +
           std::sin(yaw) * 0.5 * (m.left.y_m + m.right.y_m),
       yaw;
-  p_ = Eigen::Vector3d(sq(config_.sigma_height_m) + sq(config_.sigma_height_per_m * m.range_m),
-                       sq(config_.sigma_point_m), sq(2.0 * config_.sigma_point_m))
+  p_ = Eigen::Vector3d(
+           squared(config_.sigma_height_m) + squared(config_.sigma_height_per_m * m.range_m),
+           squared(config_.sigma_point_m), squared(2.0 * config_.sigma_point_m))
            .asDiagonal();
 }
 
 void TruckBedFilter::predict(double distance_driven_m) {
   if (!initialised_) return;
-  p_(0, 0) += sq(config_.height_drift_per_m) * std::abs(distance_driven_m);
-  p_(1, 1) += sq(config_.drift_per_m) * std::abs(distance_driven_m);
+  p_(0, 0) += squared(config_.height_drift_per_m) * std::abs(distance_driven_m);
+  p_(1, 1) += squared(config_.drift_per_m) * std::abs(distance_driven_m);
 }
 
 BedUpdate TruckBedFilter::update(const BedMeasurement& m) {
@@ -153,9 +155,10 @@ BedUpdate TruckBedFilter::update(const BedMeasurement& m) {
   // A side that did not see the bed: its row carries no information (a variance of 1e6 m^2).
   constexpr double kNoInformation = 1e6;
   const Eigen::Matrix3d r =
-      Eigen::Vector3d(sq(config_.sigma_height_m) + sq(config_.sigma_height_per_m * m.range_m),
-                      m.has_left ? sq(config_.sigma_point_m) : kNoInformation,
-                      m.has_right ? sq(config_.sigma_point_m) : kNoInformation)
+      Eigen::Vector3d(
+          squared(config_.sigma_height_m) + squared(config_.sigma_height_per_m * m.range_m),
+          m.has_left ? squared(config_.sigma_point_m) : kNoInformation,
+          m.has_right ? squared(config_.sigma_point_m) : kNoInformation)
           .asDiagonal();
   Eigen::Vector3d innovation = z - h;
   if (!m.has_left) innovation(1) = 0.0;

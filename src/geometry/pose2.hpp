@@ -8,6 +8,10 @@
 
 namespace forklift::geometry {
 
+// Degrees <-> radians, for configuration files and reports (the code works in radians).
+inline constexpr double kDegToRad = std::numbers::pi / 180.0;
+inline constexpr double kRadToDeg = 180.0 / std::numbers::pi;
+
 // An angle in (-pi, pi].
 inline double wrap_angle(double a) {
   return std::remainder(a, 2.0 * std::numbers::pi);
@@ -24,6 +28,10 @@ struct Pose2 {
   double y_m = 0.0;
   double yaw_rad = 0.0;
 };
+
+inline bool finite(const Pose2& p) {
+  return std::isfinite(p.x_m) && std::isfinite(p.y_m) && std::isfinite(p.yaw_rad);
+}
 
 // a * b: the pose of C in A, given B in A (`a`) and C in B (`b`).
 inline Pose2 compose(const Pose2& a, const Pose2& b) {

@@ -19,23 +19,19 @@ EdgeWorkspace::EdgeWorkspace(std::size_t capacity)
 
 namespace {
 
-Error invalid(const char* what) {
-  return Error{ErrorCode::kInvalidArgument, 0, what};
-}
-
 bool finite(const Vec2& p) {
   return std::isfinite(p.x()) && std::isfinite(p.y());
 }
 
 // Validates nu and the point count; on success `full` = floor(nu).
 Result<std::size_t> check_nu(double nu, std::size_t n) {
-  if (!std::isfinite(nu)) return invalid(kNuNotFinite);
-  if (nu < 1.0) return invalid(kNuBelowOne);
-  if (n == 0) return invalid(kEmptySet);
+  if (!std::isfinite(nu)) return invalid_argument(kNuNotFinite);
+  if (nu < 1.0) return invalid_argument(kNuBelowOne);
+  if (n == 0) return invalid_argument(kEmptySet);
   const double full = std::floor(nu);
   // Algorithm 1 indexes J(floor(nu) + 1), so that many points must exist (which also makes LP (2)
   // feasible: n / nu >= 1).
-  if (static_cast<double>(n) < full + 1.0) return invalid(kTooFewPoints);
+  if (static_cast<double>(n) < full + 1.0) return invalid_argument(kTooFewPoints);
   return static_cast<std::size_t>(full);
 }
 
@@ -47,14 +43,14 @@ Result<DualSolution> dual_solve(double nu, const Vec2& a, std::span<const Vec2> 
   auto full_or = check_nu(nu, n);
   if (!full_or) return full_or.error();
   const std::size_t full = *full_or;
-  if (!finite(a) || std::abs(a.squaredNorm() - 1.0) > 1e-9) return invalid(kNormalNotUnit);
-  if (n > ws.capacity()) return invalid(kCapacity);
-  if (!lambda.empty() && lambda.size() != n) return invalid(kCapacity);
+  if (!finite(a) || std::abs(a.squaredNorm() - 1.0) > 1e-9) return invalid_argument(kNormalNotUnit);
+  if (n > ws.capacity()) return invalid_argument(kCapacity);
+  if (!lambda.empty() && lambda.size() != n) return invalid_argument(kCapacity);
 
   auto& d = WorkspaceAccess::d(ws);
   auto& order = WorkspaceAccess::order(ws);
   for (std::size_t i = 0; i < n; ++i) {
-    if (!finite(points[i])) return invalid(kNonFinitePoint);
+    if (!finite(points[i])) return invalid_argument(kNonFinitePoint);
     d[i] = a.dot(points[i]);
     order[i] = i;
   }
@@ -112,11 +108,11 @@ Result<double> dist_find(double nu, const Vec2& a, std::span<const Vec2> points,
 }
 
 Result<LineSegment> line_fit(std::span<const Vec2> points) {
-  if (points.empty()) return invalid(kEmptySet);
-  if (points.size() < 2) return invalid(kTooFewPoints);
+  if (points.empty()) return invalid_argument(kEmptySet);
+  if (points.size() < 2) return invalid_argument(kTooFewPoints);
   Vec2 mean{0.0, 0.0};
   for (const Vec2& p : points) {
-    if (!finite(p)) return invalid(kNonFinitePoint);
+    if (!finite(p)) return invalid_argument(kNonFinitePoint);
     mean += p;
   }
   mean /= static_cast<double>(points.size());
@@ -154,11 +150,11 @@ Result<LineSegment> edge_find(const EdgeSweep& sweep, std::span<const Vec2> poin
                               EdgeWorkspace& ws) {
   if (sweep.normals < 2 || !(sweep.theta_min < sweep.theta_max) ||
       !std::isfinite(sweep.theta_min) || !std::isfinite(sweep.theta_max)) {
-    return invalid(kBadSweep);
+    return invalid_argument(kBadSweep);
   }
   const auto count = static_cast<std::size_t>(sweep.normals);
   auto& z = WorkspaceAccess::sweep(ws);
-  if (count > z.size()) return invalid(kCapacity);
+  if (count > z.size()) return invalid_argument(kCapacity);
   const double step = (sweep.theta_max - sweep.theta_min) / static_cast<double>(sweep.normals - 1);
   for (std::size_t j = 0; j < count; ++j) {
     const double theta = sweep.theta_min + step * static_cast<double>(j);

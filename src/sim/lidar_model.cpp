@@ -5,11 +5,13 @@
 #include <numbers>
 #include <random>
 
+#include "geometry/pose2.hpp"
+
 namespace forklift::sim {
 
 namespace {
 
-constexpr double kDegToRad = std::numbers::pi / 180.0;
+using geometry::kDegToRad;
 constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
 
 std::uint64_t splitmix(std::uint64_t x) {

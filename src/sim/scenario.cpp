@@ -11,13 +11,14 @@
 #include <set>
 #include <sstream>
 
+#include "geometry/pose2.hpp"
 #include "hal/input_file.hpp"
 
 namespace forklift::sim {
 
 namespace {
 
-constexpr double kDegToRad = std::numbers::pi / 180.0;
+using geometry::kDegToRad;
 
 [[noreturn]] void fail_at(const std::string& file, const toml::source_region& where,
                           const std::string& message) {

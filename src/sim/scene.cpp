@@ -10,10 +10,6 @@ namespace {
 
 constexpr double kInch = 0.0254;
 
-Aabb box(double x0, double x1, double y0, double y1, double z0, double z1) {
-  return Aabb{Eigen::Vector3d(x0, y0, z0), Eigen::Vector3d(x1, y1, z1)};
-}
-
 // EPAL (EN 13698-1) entered on its long face: 1200 wide (y) x 800 deep (x) x 144 high.
 void add_epal(SceneObject& o, const PalletSpec& spec) {
   constexpr double kBoard = 0.022;

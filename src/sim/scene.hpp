@@ -24,6 +24,11 @@ struct Aabb {
   }
 };
 
+// The box [x0, x1] x [y0, y1] x [z0, z1].
+inline Aabb box(double x0, double x1, double y0, double y1, double z0, double z1) {
+  return Aabb{Eigen::Vector3d(x0, y0, z0), Eigen::Vector3d(x1, y1, z1)};
+}
+
 // What a box is; perception tests and the SVG drawings tell returns apart by it.
 enum class PartKind : std::uint8_t {
   kBlock,  // pallet block (also the front face of a stringer pallet's stringer)

@@ -59,10 +59,6 @@ bool coin(std::mt19937_64& rng, double p = 0.5) {
   return uniform(rng, 0.0, 1.0) < p;
 }
 
-Aabb box(double x0, double x1, double y0, double y1, double z0, double z1) {
-  return Aabb{Eigen::Vector3d(x0, y0, z0), Eigen::Vector3d(x1, y1, z1)};
-}
-
 // An object posed like the pallet: boxes are given in the pallet's frame (x into the pallet from
 // the face centre, y left, z up from its support).
 SceneObject in_pallet_frame(const SceneObject& pallet, std::string name, PartKind kind,

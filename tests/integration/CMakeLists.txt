@@ -6,7 +6,10 @@ set(CAMPAIGN_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/campaign_test.cpp
                      ${CMAKE_CURRENT_SOURCE_DIR}/record_replay_test.cpp)
 list(REMOVE_ITEM INTEGRATION_SOURCES ${CAMPAIGN_SOURCES})
 if(INTEGRATION_SOURCES)
-  forklift_test(integration_tests SOURCES ${INTEGRATION_SOURCES} LIBS forklift_app LABELS integration)
+  forklift_test(integration_tests CONCURRENT
+    SOURCES ${INTEGRATION_SOURCES}
+    LIBS forklift_app
+    LABELS integration)
   target_compile_definitions(integration_tests PRIVATE
     FORKLIFTD_BIN="$<TARGET_FILE:forkliftd>" FORKLIFTCTL_BIN="$<TARGET_FILE:forkliftctl>")
   add_dependencies(integration_tests forkliftd forkliftctl)

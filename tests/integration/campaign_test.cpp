@@ -4,19 +4,21 @@
 // a named reason), most trials succeed with centimetre errors, a trial is deterministic from its
 // seed, and the calibration finds a tine LIDAR's mounting error. The full campaigns and their
 // figures are in docs/closed-loop.md.
+#include "app/campaign.hpp"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <numbers>
 
-#include "app/campaign.hpp"
+#include "geometry/pose2.hpp"
 #include "sim/lidar_model.hpp"
 #include "sim/ray_caster.hpp"
 
 namespace forklift::app {
 namespace {
 
-constexpr double kDeg = std::numbers::pi / 180.0;
+using geometry::kDegToRad;
 
 std::vector<CampaignScenario> ground(int per_type) {
   std::vector<CampaignScenario> out;
@@ -48,7 +50,7 @@ TEST(Campaign, ShortGroundCampaignSucceedsAndFailsSafely) {
     ++successes;
     ASSERT_TRUE(r.measured);
     EXPECT_LT(std::abs(r.lateral_error_m), 0.02);
-    EXPECT_LT(std::abs(r.heading_error_rad), 1.0 * kDeg);
+    EXPECT_LT(std::abs(r.heading_error_rad), 1.0 * kDegToRad);
     EXPECT_GT(r.trajectory.size(), 100U);
   }
   EXPECT_GE(successes, 16);
@@ -83,11 +85,11 @@ TEST(Campaign, CalibrationFindsTheTineLidarsMountingError) {
   s.noise.extrinsic_yaw_sigma_deg = 0.4;
   // A truck with a clear error to find (the first seed drawing one of more than 0.3 deg).
   s.noise.seed = 1;
-  while (std::abs(mounting_yaw_error(s)) < 0.3 * kDeg) ++s.noise.seed;
+  while (std::abs(mounting_yaw_error(s)) < 0.3 * kDegToRad) ++s.noise.seed;
   const CalibrationOutcome c = run_calibration(s, s.noise.seed, TrialOptions{});
   ASSERT_TRUE(c.ok) << c.failure;
-  EXPECT_GT(std::abs(c.true_yaw_error_rad), 0.05 * kDeg);  // there is an error to find
-  EXPECT_LT(std::abs(c.yaw_error_rad), 0.15 * kDeg);
+  EXPECT_GT(std::abs(c.true_yaw_error_rad), 0.05 * kDegToRad);  // there is an error to find
+  EXPECT_LT(std::abs(c.yaw_error_rad), 0.15 * kDegToRad);
   EXPECT_LT(std::abs(c.y_error_m), 0.006);
 }
 

@@ -14,6 +14,7 @@
 #include "core/event_log.hpp"
 #include "estop/estop_input.hpp"
 #include "estop/safety_outputs.hpp"
+#include "geometry/pose2.hpp"
 #include "hal/fake/fake_can_bus.hpp"
 #include "hal/fake/fake_gpio_chip.hpp"
 #include "hal/fake/virtual_clock.hpp"
@@ -26,7 +27,7 @@
 namespace forklift {
 namespace {
 
-constexpr double kDeg = M_PI / 180.0;
+using geometry::kDegToRad;
 constexpr double kTick = 0.01;     // the loop's period
 constexpr double kScanDt = 0.025;  // 40 Hz
 constexpr std::size_t kEstopLine = 0;
@@ -168,7 +169,7 @@ class FaultInjection : public ::testing::Test {
     control::OperatorCommand c;
     c.kind = control::OperatorCommand::Kind::kJog;
     c.speed_mps = speed;
-    c.steer_rad = steer_deg * kDeg;
+    c.steer_rad = steer_deg * kDegToRad;
     c.duration_s = duration;
     c.mode = mode;
     ASSERT_TRUE(loop_->push_command(c));
@@ -526,7 +527,7 @@ TEST_F(FaultInjection, CommandsBeyondEveryLimitAreClampedNeverSent) {
   }
   EXPECT_LE(max_sent_speed_, 1.5 + 1e-9);
   EXPECT_NEAR(max_sent_speed_, 1.5, 1e-6);
-  EXPECT_LE(max_steer, 70.0 * kDeg + 1e-6);
+  EXPECT_LE(max_steer, 70.0 * kDegToRad + 1e-6);
   EXPECT_LE(max_step, 0.8 * kTick + 1e-9);  // the acceleration limit, per tick
   EXPECT_GT(status().clamped, 0U);
   // The mast: faster than the lift limit, a tilt beyond the range.

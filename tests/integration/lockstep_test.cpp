@@ -9,6 +9,7 @@
 #include "app/control_loop.hpp"
 #include "core/alloc_counter.hpp"
 #include "core/event_log.hpp"
+#include "geometry/pose2.hpp"
 #include "hal/fake/fake_can_bus.hpp"
 #include "hal/fake/virtual_clock.hpp"
 #include "sim/sim_truck.hpp"
@@ -17,7 +18,7 @@
 namespace forklift {
 namespace {
 
-constexpr double kDeg = M_PI / 180.0;
+using geometry::kDegToRad;
 
 class LockStep : public ::testing::Test {
  protected:
@@ -60,7 +61,7 @@ class LockStep : public ::testing::Test {
     control::OperatorCommand c;
     c.kind = control::OperatorCommand::Kind::kJog;
     c.speed_mps = speed;
-    c.steer_rad = steer_deg * kDeg;
+    c.steer_rad = steer_deg * kDegToRad;
     c.duration_s = duration;
     ASSERT_TRUE(loop_.push_command(c));
   }
@@ -100,7 +101,7 @@ TEST_F(LockStep, JogMovesTheTruckAndOdometryFollows) {
   jog(0.5, 10.0, 2.5);
   run(2.0);
   EXPECT_NEAR(truck_.state().speed_mps, 0.5, 0.02);
-  EXPECT_NEAR(truck_.state().steering_angle_rad, 10.0 * kDeg, 0.2 * kDeg);
+  EXPECT_NEAR(truck_.state().steering_angle_rad, 10.0 * kDegToRad, 0.2 * kDegToRad);
   const app::LoopStatus& moving = loop_.read_status();
   EXPECT_NEAR(moving.feedback.wheel.speed_mps, 0.5, 0.02);
   EXPECT_GT(moving.jog_remaining_s, 0.0);

@@ -18,6 +18,7 @@
 #include "app/sim_lidar_feed.hpp"
 #include "core/alloc_counter.hpp"
 #include "core/event_log.hpp"
+#include "geometry/pose2.hpp"
 #include "hal/fake/fake_can_bus.hpp"
 #include "hal/fake/virtual_clock.hpp"
 #include "sim/pallet_world.hpp"
@@ -32,7 +33,7 @@ constexpr double kStepS = 0.005;  // the truck and the world: 200 Hz
 constexpr double kTickS = 0.01;   // the loop: 100 Hz
 constexpr double kEngageS = 1.0;  // the supervisor's start-up and the enable edge
 constexpr double kScanS = 0.025;  // the LIDARs: 40 Hz
-constexpr double kDeg = M_PI / 180.0;
+using geometry::kDegToRad;
 constexpr double kEps = 1e-9;
 
 // An empty EPAL on the ground, its long face 5 m straight ahead; exact sensors on their nominal
@@ -282,7 +283,7 @@ TEST(MissionLockStep, GroundPickupSucceedsWithoutAllocatingOnTheLoop) {
   // The campaign's measurement: where the tine tips crossed the face.
   ASSERT_TRUE(trial.world().crossing().has_value());
   EXPECT_LT(std::abs(trial.world().crossing()->lateral_m), 0.02);
-  EXPECT_LT(std::abs(trial.world().crossing()->heading_rad), 1.0 * kDeg);
+  EXPECT_LT(std::abs(trial.world().crossing()->heading_rad), 1.0 * kDegToRad);
   // The loop allocated nothing on any tick of the mission but those that handed the planner its
   // request (InlinePlanner plans inside submit(); the daemon's PlannerWorker does not).
   EXPECT_GT(trial.counted_ticks(), 1000U);
@@ -290,8 +291,8 @@ TEST(MissionLockStep, GroundPickupSucceedsWithoutAllocatingOnTheLoop) {
   EXPECT_EQ(trial.planning_ticks(), 1U);  // one plan: the approach
   ::testing::Test::RecordProperty("crossing_lateral_m",
                                   std::to_string(trial.world().crossing()->lateral_m));
-  ::testing::Test::RecordProperty("crossing_heading_deg",
-                                  std::to_string(trial.world().crossing()->heading_rad / kDeg));
+  ::testing::Test::RecordProperty(
+      "crossing_heading_deg", std::to_string(trial.world().crossing()->heading_rad / kDegToRad));
   ::testing::Test::RecordProperty("counted_ticks", std::to_string(trial.counted_ticks()));
   ::testing::Test::RecordProperty("planning_ticks", std::to_string(trial.planning_ticks()));
   ::testing::Test::RecordProperty("planning_allocations",

@@ -24,7 +24,7 @@ using nlohmann::json;
 
 // An empty EPAL on the ground, its long face 5 m ahead and 0.3 m to the side (mission_lockstep's
 // scene, with a lateral offset so the approach steers).
-sim::Scenario ground_epal() {
+sim::Scenario recorded_scenario() {
   sim::Scenario s;
   s.path = "record_replay:ground_epal";
   sim::PalletSpec p;
@@ -63,7 +63,7 @@ app::TrialRecord record_trial(const std::string& dir, std::uint64_t seed = 1,
   o.record_segment_bytes = segment_bytes;
   o.record_total_bytes = total_bytes;
   o.max_trial_s = 120.0;
-  return app::run_trial(ground_epal(), 0, seed, o);
+  return app::run_trial(recorded_scenario(), 0, seed, o);
 }
 
 std::string slurp(const fs::path& p) {

@@ -9,15 +9,15 @@
 namespace forklift {
 
 enum class ErrorCode {
-  kWouldBlock,     // nothing to read / no room to write right now (non-blocking I/O)
-  kDisconnected,   // the peer closed or the device went away
-  kTimeout,        // a bounded wait ran out
-  kIo,             // a system call failed; see sys_errno
+  kWouldBlock,    // nothing to read / no room to write right now (non-blocking I/O)
+  kDisconnected,  // the peer closed or the device went away
+  kTimeout,       // a bounded wait ran out
+  kIo,            // a system call failed; see sys_errno
   kInvalidArgument,
   kNotSupported,
-  kBusOff,         // CAN controller is bus-off
-  kDropped,        // the frame was dropped after bounded retries (queue full)
-  kMalformed,      // bytes or a frame did not decode
+  kBusOff,     // CAN controller is bus-off
+  kDropped,    // the frame was dropped after bounded retries (queue full)
+  kMalformed,  // bytes or a frame did not decode
   kNotFound,
 };
 
@@ -29,11 +29,17 @@ struct Error {
   const char* what = "";  // static string literal, never owned
 };
 
+// The error of a malformed argument; `what` is a string literal.
+inline Error invalid_argument(const char* what) {
+  return Error{ErrorCode::kInvalidArgument, 0, what};
+}
+
 template <typename T>
 class [[nodiscard]] Result {
  public:
-  Result(T value) : v_(std::move(value)) {}  // NOLINT(google-explicit-constructor): ergonomic return
-  Result(Error error) : v_(error) {}         // NOLINT(google-explicit-constructor)
+  Result(T value)
+      : v_(std::move(value)) {}       // NOLINT(google-explicit-constructor): ergonomic return
+  Result(Error error) : v_(error) {}  // NOLINT(google-explicit-constructor)
 
   [[nodiscard]] bool ok() const { return v_.index() == 0; }
   explicit operator bool() const { return ok(); }
@@ -82,6 +88,8 @@ class [[nodiscard]] Result<void> {
   bool ok_ = true;
 };
 
-inline Result<void> ok() { return {}; }
+inline Result<void> ok() {
+  return {};
+}
 
 }  // namespace forklift

@@ -11,11 +11,13 @@
 #include <string>
 #include <vector>
 
+#include "geometry/pose2.hpp"
+
 namespace forklift::app {
 namespace {
 
+using geometry::kDegToRad;
 using nlohmann::json;
-constexpr double kDeg = std::numbers::pi / 180.0;
 
 // A straight approach from (x0, y0) to the face, sampled every 0.1 m.
 std::vector<TrajectoryPoint> approach(double x0, double y0, int samples = 40) {
@@ -39,7 +41,7 @@ TrialRecord success(int trial, double lateral_m, double heading_deg) {
   r.success = true;
   r.measured = true;
   r.lateral_error_m = lateral_m;
-  r.heading_error_rad = heading_deg * kDeg;
+  r.heading_error_rad = heading_deg * kDegToRad;
   r.start_x_m = -6.0 - 0.1 * trial;
   r.start_y_m = 0.3 * (trial % 5) - 0.6;
   r.trajectory = approach(r.start_x_m, r.start_y_m);
@@ -87,7 +89,7 @@ std::vector<TrialRecord> campaign() {
   place.action = "place";
   place.placed = true;
   place.place_position_error_m = 0.012;
-  place.place_yaw_error_rad = -0.5 * kDeg;
+  place.place_yaw_error_rad = -0.5 * kDegToRad;
   place.place_inside_voi = true;
   v.push_back(place);
   return v;

@@ -13,15 +13,16 @@
 #include <sstream>
 
 #include "app/config.hpp"
+#include "geometry/pose2.hpp"
 
 namespace forklift::app {
 namespace {
 
 namespace fs = std::filesystem;
 
-constexpr double kDeg = std::numbers::pi / 180.0;
+using geometry::kDegToRad;
 
-std::string read(const fs::path& p) {
+std::string file_text(const fs::path& p) {
   std::ifstream in(p, std::ios::binary);
   std::stringstream s;
   s << in.rdbuf();
@@ -59,7 +60,7 @@ class ConfigEdit : public ::testing::Test {
 TEST_F(ConfigEdit, InsertsTheKeysIntoSimToml) {
   const fs::path file = dir_ / "sim.toml";
   fs::copy_file(fs::path(FORKLIFT_SOURCE_DIR) / "config" / "sim.toml", file);
-  const std::string before = read(file);
+  const std::string before = file_text(file);
   ASSERT_EQ(before.find("mount_"), std::string::npos);  // no mount keys yet
 
   std::string diff;
@@ -72,7 +73,7 @@ TEST_F(ConfigEdit, InsertsTheKeysIntoSimToml) {
   std::string expected = before;
   expected.insert(before.find(anchor) + anchor.size(),
                   "mount_y_m = 0.268123\nmount_yaw_deg = 0.3123\n");
-  EXPECT_EQ(read(file), expected);
+  EXPECT_EQ(file_text(file), expected);
   EXPECT_NE(diff.find("+mount_y_m = 0.268123\n+mount_yaw_deg = 0.3123\n"), std::string::npos)
       << diff;
   EXPECT_NE(diff.find(",0 +"), std::string::npos) << diff;  // an insertion hunk
@@ -80,7 +81,7 @@ TEST_F(ConfigEdit, InsertsTheKeysIntoSimToml) {
 
   const Config c = load_config(file);
   EXPECT_DOUBLE_EQ(lidar(c, "tine").mount.y_m, 0.268123);
-  EXPECT_NEAR(lidar(c, "tine").mount.yaw_rad, 0.3123 * kDeg, 1e-12);
+  EXPECT_NEAR(lidar(c, "tine").mount.yaw_rad, 0.3123 * kDegToRad, 1e-12);
   EXPECT_DOUBLE_EQ(lidar(c, "tine").mount.x_m, default_mount("tine").x_m);  // untouched
   EXPECT_DOUBLE_EQ(lidar(c, "left").mount.y_m, default_mount("left").y_m);
   expect_only(file);
@@ -115,7 +116,7 @@ TEST_F(ConfigEdit, ReplacesValuesAndKeepsComments) {
   };
   swap("mount_y_m   =  0.264      #", "mount_y_m   =  0.268100      #");
   swap("mount_yaw_deg = -0.1500#", "mount_yaw_deg = -0.0500#");
-  EXPECT_EQ(read(file), expected);
+  EXPECT_EQ(file_text(file), expected);
   EXPECT_EQ(diff, "--- " + file.string() + "\n+++ " + file.string() +
                       "\n"
                       "@@ -8 +8 @@\n"
@@ -126,14 +127,14 @@ TEST_F(ConfigEdit, ReplacesValuesAndKeepsComments) {
                       "+mount_yaw_deg = -0.0500#after a knock\n");
   const Config c = load_config(file);
   EXPECT_DOUBLE_EQ(lidar(c, "tine").mount.y_m, 0.2681);
-  EXPECT_NEAR(lidar(c, "tine").mount.yaw_rad, -0.05 * kDeg, 1e-12);
+  EXPECT_NEAR(lidar(c, "tine").mount.yaw_rad, -0.05 * kDegToRad, 1e-12);
   EXPECT_DOUBLE_EQ(lidar(c, "tine").mount.x_m, 1.10);
   EXPECT_DOUBLE_EQ(lidar(c, "left").mount.y_m, 0.55);
 
   // The same values again: nothing to change, nothing written.
   ASSERT_TRUE(set_lidar_mount_keys(file, "tine", 0.2681, -0.05, &diff).ok());
   EXPECT_EQ(diff, "");
-  EXPECT_EQ(read(file), expected);
+  EXPECT_EQ(file_text(file), expected);
   expect_only(file);
 }
 
@@ -143,14 +144,14 @@ TEST_F(ConfigEdit, OneKeyPresentTheOtherInsertedAfterTheLastKey) {
         "[vehicle]\ncan = \"sim:truck\"\n[lidar.tine]\nmount_y_m = 0.264 # measured\nurl = "
         "\"sim:tine\"\n\n# next\n[lidar.left]\nurl = \"sim:left\"");
   ASSERT_TRUE(set_lidar_mount_keys(file, "tine", 0.27, 0.3, nullptr).ok());
-  EXPECT_EQ(read(file),
+  EXPECT_EQ(file_text(file),
             "[vehicle]\ncan = \"sim:truck\"\n[lidar.tine]\nmount_y_m = 0.270000 # measured\nurl = "
             "\"sim:tine\"\nmount_yaw_deg = 0.3000\n\n# next\n[lidar.left]\nurl = \"sim:left\"");
   // The table last in a file without a final newline.
   const fs::path last = dir_ / "last.toml";
   write(last, "[vehicle]\ncan = \"sim:truck\"\n[lidar.tine]\nurl = \"sim:tine\"");
   ASSERT_TRUE(set_lidar_mount_keys(last, "tine", 0.25, -0.00001, nullptr).ok());
-  EXPECT_EQ(read(last),
+  EXPECT_EQ(file_text(last),
             "[vehicle]\ncan = \"sim:truck\"\n[lidar.tine]\nurl = \"sim:tine\"\nmount_y_m = "
             "0.250000\nmount_yaw_deg = 0.0000\n");
 }
@@ -165,7 +166,7 @@ TEST_F(ConfigEdit, NoTineTableIsAnErrorAndTheFileIsUnchanged) {
   ASSERT_FALSE(r.ok());
   EXPECT_EQ(r.error().code, ErrorCode::kNotFound);
   EXPECT_STREQ(r.error().what, kEditNoLidarTable);
-  EXPECT_EQ(read(file), text);
+  EXPECT_EQ(file_text(file), text);
   EXPECT_EQ(diff, "");
   expect_only(file);
 }
@@ -181,7 +182,7 @@ TEST_F(ConfigEdit, AFileThatWouldNotParseIsLeftUntouched) {
   ASSERT_FALSE(r.ok());
   EXPECT_EQ(r.error().code, ErrorCode::kMalformed);
   EXPECT_STREQ(r.error().what, kEditWouldNotParse);
-  EXPECT_EQ(read(file), text);
+  EXPECT_EQ(file_text(file), text);
   expect_only(file);
 }
 
@@ -196,7 +197,7 @@ TEST_F(ConfigEdit, AnEditThatWouldBreakTheFileIsRefused) {
   const Result<void> r = set_lidar_mount_keys(file, "tine", 0.27, 0.3, nullptr);
   ASSERT_FALSE(r.ok());
   EXPECT_EQ(r.error().code, ErrorCode::kMalformed);
-  EXPECT_EQ(read(file), text);
+  EXPECT_EQ(file_text(file), text);
   expect_only(file);
 }
 
@@ -222,7 +223,7 @@ TEST_F(ConfigEdit, ReadsBackWhatWasPrintedForManyValues) {
       const Config config = load_config(file);  // lidar() returns into it: keep it alive
       const LidarSection& l = lidar(config, "tine");
       EXPECT_NEAR(l.mount.y_m, y, 0.5e-6 + 1e-15);
-      EXPECT_NEAR(l.mount.yaw_rad / kDeg, yaw, 0.5e-4 + 1e-12);
+      EXPECT_NEAR(l.mount.yaw_rad / kDegToRad, yaw, 0.5e-4 + 1e-12);
     }
   }
 }

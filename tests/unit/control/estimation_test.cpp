@@ -9,12 +9,13 @@
 #include "estimation/pallet_filter.hpp"
 #include "estimation/pose_history.hpp"
 #include "estimation/truck_bed_filter.hpp"
+#include "geometry/pose2.hpp"
 #include "sim/forklift_model.hpp"
 
 namespace forklift::estimation {
 namespace {
 
-constexpr double kDeg = std::numbers::pi / 180.0;
+using geometry::kDegToRad;
 
 OdometryConfig gyro_config() {
   OdometryConfig c;
@@ -136,7 +137,7 @@ PalletMeasurement measure(std::mt19937_64& rng, const geometry::Pose2& truth, do
 
 TEST(PalletFilter, ConvergesToTheTruthWithinItsCovariance) {
   std::mt19937_64 rng(17);
-  const geometry::Pose2 truth{6.0, 0.4, 8.0 * kDeg};
+  const geometry::Pose2 truth{6.0, 0.4, 8.0 * kDegToRad};
   PalletFilter f;
   PalletMeasurement first = measure(rng, truth, 5.0);
   f.initialise(first, f.measurement_covariance(first));
@@ -151,7 +152,7 @@ TEST(PalletFilter, ConvergesToTheTruthWithinItsCovariance) {
   EXPECT_LE(outside, 4);
   EXPECT_NEAR(f.face().x_m, truth.x_m, 0.003);
   EXPECT_NEAR(f.face().y_m, truth.y_m, 0.003);
-  EXPECT_NEAR(f.face().yaw_rad, truth.yaw_rad, 0.1 * kDeg);
+  EXPECT_NEAR(f.face().yaw_rad, truth.yaw_rad, 0.1 * kDegToRad);
   EXPECT_NEAR(f.slot_line().y_m, truth.y_m, 0.003);
   EXPECT_LT(f.lateral_sigma_m(), 0.002);
   EXPECT_GT(f.accepted(), 390U);
@@ -223,7 +224,7 @@ TEST(TruckBedFilter, PriorFromTheVoiThenDetectionsFindTheBed) {
   }
   EXPECT_TRUE(f.detected());
   EXPECT_NEAR(f.height_m(), 1.25, 0.005);
-  EXPECT_NEAR(f.yaw_rad(), yaw, 0.5 * kDeg);
+  EXPECT_NEAR(f.yaw_rad(), yaw, 0.5 * kDegToRad);
   EXPECT_NEAR(f.depth_of({7.0, 0.0}), 0.0, 0.01);
   // The foot of the normal from (6, 1) onto x = 7 + 0.05 y.
   const geometry::Pose2 e = f.edge_at({6.0, 1.0});

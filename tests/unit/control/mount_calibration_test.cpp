@@ -12,19 +12,21 @@
 #include <random>
 #include <vector>
 
+#include "geometry/pose2.hpp"
+
 namespace forklift::estimation {
 namespace {
 
-constexpr double kDeg = std::numbers::pi / 180.0;
+using geometry::kDegToRad;
 constexpr double kHeelOffsetM = 0.45;  // drive axle centre to the heel (config default)
 
 // The configuration's default tine mount (app::default_mount("tine")), and the truth: +0.3 deg of
 // yaw and +4 mm to the left.
 constexpr geometry::Mount kNominal{1.10, 0.264, -0.025, 0.0, 0.0, 0.0};
-constexpr double kTrueDeltaYawRad = 0.3 * kDeg;
+constexpr double kTrueDeltaYawRad = 0.3 * kDegToRad;
 constexpr double kTrueDeltaYM = 0.004;
 // A pallet face 3.5 m ahead of the sensor at the start, turned 2 deg.
-constexpr geometry::Pose2 kTarget{4.60, 0.30, 2.0 * kDeg};
+constexpr geometry::Pose2 kTarget{4.60, 0.30, 2.0 * kDegToRad};
 
 geometry::Mount true_mount(double delta_x_m = 0.0) {
   geometry::Mount m = kNominal;
@@ -138,7 +140,7 @@ std::vector<MountObservation> observe(const Scenario& s, const MountCalibrationC
     if (outlier) {
       // A gross, one-sided mistake: the face found a block to the side, turned a few degrees.
       along += gross_m;
-      yaw += 3.0 * kDeg;
+      yaw += 3.0 * kDegToRad;
     }
     const double c = std::cos(d.yaw_rad), sn = std::sin(d.yaw_rad);
     d.x_m += c * depth - sn * along;
@@ -152,7 +154,7 @@ std::vector<MountObservation> observe(const Scenario& s, const MountCalibrationC
 // The truck as it moves during a calibration: the tine LIDAR scans at 40 Hz; the truck drives
 // at 0.25 m/s (6 mm between scans) and turns at 10 deg/s (0.25 deg between scans).
 constexpr double kScanSpacingM = 0.25 / 40.0;
-constexpr double kScanSpacingRad = 10.0 * kDeg / 40.0;
+constexpr double kScanSpacingRad = 10.0 * kDegToRad / 40.0;
 // The rear wheels at the 70 deg steering limit (config max_steer_deg): the truck turns about a
 // point this far to the left of the drive-axle centre (wheelbase / tan(70 deg)).
 constexpr double kPivotLeftM = 1.6 / 2.7474774194546216;
@@ -174,9 +176,9 @@ void add_turn_on_the_spot(Scenario& s, double range_m) {
   const geometry::Pose2 heel0{heel_x_at_range(range_m), 0.0, 0.0};
   // The pivot in the heel frame: beside the drive axle, which is kHeelOffsetM behind the heel.
   const geometry::Point2 pivot{-kHeelOffsetM, kPivotLeftM};
-  const int n = static_cast<int>(std::lround(4.0 * 20.0 * kDeg / kScanSpacingRad));
+  const int n = static_cast<int>(std::lround(4.0 * 20.0 * kDegToRad / kScanSpacingRad));
   for (int i = 0; i < n; ++i) {
-    const double yaw = 20.0 * kDeg * std::sin(2.0 * std::numbers::pi * i / n);
+    const double yaw = 20.0 * kDegToRad * std::sin(2.0 * std::numbers::pi * i / n);
     // Rotate the heel frame about the pivot by yaw.
     const geometry::Pose2 about{pivot.x_m, pivot.y_m, yaw};
     const geometry::Pose2 rel = geometry::compose(about, {-pivot.x_m, -pivot.y_m, 0.0});
@@ -242,7 +244,7 @@ Scenario s_curve() {
 // `back_to_far` the script goes on: straight back to 2.6 m and the four arcs there again (the
 // truck ends where it began). `end_stand_s` of standing before and after.
 constexpr double kCalibSpeedMps = 0.2;
-constexpr double kCalibTurnRadps = 10.0 * kDeg;
+constexpr double kCalibTurnRadps = 10.0 * kDegToRad;
 constexpr double kCalibArcM = 0.3;
 constexpr double kCalibPauseS = 0.5;
 
@@ -300,18 +302,19 @@ void print(const char* what, const MountCalibration& c) {
       "rms along %.1f mm depth %.1f mm yaw %.3f deg, iterations %d\n"
       "%-16s drift %+.2f (sigma %.2f) 1e-4 rad/s over %.1f s, corr yaw %+.2f y %+.2f target yaw "
       "%+.2f\n",
-      what, c.delta_yaw_rad / kDeg, c.yaw_sigma_rad / kDeg, c.delta_y_m * 1e3, c.y_sigma_m * 1e3,
-      c.yaw_y_correlation, c.observations_used, c.observations_used + c.observations_rejected,
-      c.rms_along_m * 1e3, c.rms_depth_m * 1e3, c.rms_yaw_rad / kDeg, c.iterations, "",
-      c.omega_radps * 1e4, c.omega_sigma_radps * 1e4, c.drift_span_s, c.yaw_omega_correlation,
-      c.y_omega_correlation, c.target_yaw_omega_correlation);
+      what, c.delta_yaw_rad / kDegToRad, c.yaw_sigma_rad / kDegToRad, c.delta_y_m * 1e3,
+      c.y_sigma_m * 1e3, c.yaw_y_correlation, c.observations_used,
+      c.observations_used + c.observations_rejected, c.rms_along_m * 1e3, c.rms_depth_m * 1e3,
+      c.rms_yaw_rad / kDegToRad, c.iterations, "", c.omega_radps * 1e4, c.omega_sigma_radps * 1e4,
+      c.drift_span_s, c.yaw_omega_correlation, c.y_omega_correlation,
+      c.target_yaw_omega_correlation);
 }
 
 void expect_target_recovered(const MountCalibration& c) {
   // The target in the odometry frame, which starts on the true one and drifts by millimetres.
   EXPECT_NEAR(c.target.x_m, kTarget.x_m, 0.02);
   EXPECT_NEAR(c.target.y_m, kTarget.y_m, 0.02);
-  EXPECT_NEAR(c.target.yaw_rad, kTarget.yaw_rad, 0.2 * kDeg);
+  EXPECT_NEAR(c.target.yaw_rad, kTarget.yaw_rad, 0.2 * kDegToRad);
 }
 
 // The odometry's heading trusted (estimate_drift off): what the geometry gives when the heading
@@ -329,7 +332,7 @@ TEST(MountCalibration, StraightApproachGivesTheYawButNotTheLateralOffset) {
   EXPECT_EQ(c.observations_used, 321u);
   // The yaw from the apparent motion direction: recovered, to about 0.1 deg from 2 m of approach.
   EXPECT_NEAR(c.delta_yaw_rad, kTrueDeltaYawRad, 3.0 * c.yaw_sigma_rad);
-  EXPECT_LT(c.yaw_sigma_rad, 0.15 * kDeg);
+  EXPECT_LT(c.yaw_sigma_rad, 0.15 * kDegToRad);
   // The lateral offset: nothing beyond the prior (a pure translation shifts every detection
   // alike), so it must not be written.
   EXPECT_GT(c.y_sigma_m, 0.8 * MountCalibrationConfig{}.prior_y_sigma_m);
@@ -374,7 +377,7 @@ TEST(MountCalibration, ApproachWithTurnsGivesBoth) {
   EXPECT_TRUE(c.converged);
   EXPECT_NEAR(c.delta_yaw_rad, kTrueDeltaYawRad, 3.0 * c.yaw_sigma_rad);
   EXPECT_NEAR(c.delta_y_m, kTrueDeltaYM, 3.0 * c.y_sigma_m);
-  EXPECT_LT(c.yaw_sigma_rad, 0.05 * kDeg);
+  EXPECT_LT(c.yaw_sigma_rad, 0.05 * kDegToRad);
   EXPECT_LT(c.y_sigma_m, 0.003);
   EXPECT_TRUE(c.yaw_observable);
   EXPECT_TRUE(c.lateral_observable);
@@ -387,7 +390,7 @@ TEST(MountCalibration, ApproachWithTurnsGivesBoth) {
   const MountCalibration d = calibrate(observe(approach_with_turns()));
   print("+turns, drift", d);
   EXPECT_NEAR(d.delta_yaw_rad, kTrueDeltaYawRad, 3.0 * d.yaw_sigma_rad);
-  EXPECT_GT(d.yaw_sigma_rad, 0.05 * kDeg);
+  EXPECT_GT(d.yaw_sigma_rad, 0.05 * kDegToRad);
   EXPECT_FALSE(d.yaw_observable);
   EXPECT_FALSE(d.observable);
   const MountCalibration b = calibrate(observe(approach_with_turns_and_back()));
@@ -405,7 +408,7 @@ TEST(MountCalibration, SCurveGivesBoth) {
   EXPECT_TRUE(c.converged);
   EXPECT_NEAR(c.delta_yaw_rad, kTrueDeltaYawRad, 3.0 * c.yaw_sigma_rad);
   EXPECT_NEAR(c.delta_y_m, kTrueDeltaYM, 3.0 * c.y_sigma_m);
-  EXPECT_LT(c.yaw_sigma_rad, 0.05 * kDeg);
+  EXPECT_LT(c.yaw_sigma_rad, 0.05 * kDegToRad);
   EXPECT_LT(c.y_sigma_m, 0.003);
   EXPECT_TRUE(c.observable);
   expect_target_recovered(c);
@@ -422,10 +425,10 @@ TEST(MountCalibration, NoiseFreeDataGiveTheTruth) {
   for (const double tilt_deg : {0.0, 3.0}) {
     for (Scenario s : {approach_with_turns_and_back(), s_curve()}) {
       s.drift = {0.0, 0.0, 0.0};
-      s.mast = {0.40, tilt_deg * kDeg};
+      s.mast = {0.40, tilt_deg * kDegToRad};
       const MountCalibration c = calibrate(observe(s, silent));
       print(tilt_deg == 0.0 ? "noise-free" : "noise-free tilt", c);
-      EXPECT_NEAR(c.delta_yaw_rad, kTrueDeltaYawRad, 0.002 * kDeg);
+      EXPECT_NEAR(c.delta_yaw_rad, kTrueDeltaYawRad, 0.002 * kDegToRad);
       EXPECT_NEAR(c.delta_y_m, kTrueDeltaYM, 0.00005);
       EXPECT_LT(c.rms_along_m, 0.0002);
       EXPECT_LT(c.rms_depth_m, 0.0002);
@@ -495,7 +498,7 @@ TEST(MountCalibration, FivePercentOutliersDoNotMoveTheEstimate) {
 
 TEST(MountCalibration, TiltedAndRaisedMastIsTakenThroughTheChain) {
   Scenario s = approach_with_turns();
-  s.mast = {0.40, 3.0 * kDeg};  // raised, tilted forward: the scan plane dips towards the face
+  s.mast = {0.40, 3.0 * kDegToRad};  // raised, tilted forward: the scan plane dips towards the face
   const MountCalibration c = calibrate(observe(s));
   print("tilted 3 deg", c);
   EXPECT_TRUE(c.converged);
@@ -561,7 +564,7 @@ TEST(MountCalibration, DegenerateInputIsANamedError) {
     MountObservation o = obs[static_cast<std::size_t>(100 + i)];
     o.detection.x_m += spread(rng);
     o.detection.y_m += spread(rng);
-    o.detection.yaw_rad += 30.0 * kDeg * spread(rng);
+    o.detection.yaw_rad += 30.0 * kDegToRad * spread(rng);
     mixed.push_back(o);
   }
   MountCalibrationConfig strict;
@@ -601,20 +604,20 @@ TEST(MountCalibration, TheScriptWithoutAReturnCannotSeparateTheDrift) {
   EXPECT_LT(c.omega_sigma_radps, 0.2 * kDriftRadps);  // the drift itself is seen
   EXPECT_NEAR(c.delta_yaw_rad, kTrueDeltaYawRad, 3.0 * c.yaw_sigma_rad);
   EXPECT_LT(c.yaw_omega_correlation, -0.8);
-  EXPECT_GT(c.yaw_sigma_rad, 0.06 * kDeg);
+  EXPECT_GT(c.yaw_sigma_rad, 0.06 * kDegToRad);
   EXPECT_FALSE(c.yaw_observable);
   EXPECT_FALSE(c.observable);
 
   // The fit as before the stamps (the drift not modelled): biased by +0.5 deg, 14 sigmas.
   const MountCalibration old = calibrate(observe(s), heading_trusted());
   print("script, ignored", old);
-  EXPECT_GT(old.delta_yaw_rad - kTrueDeltaYawRad, 0.1 * kDeg);
+  EXPECT_GT(old.delta_yaw_rad - kTrueDeltaYawRad, 0.1 * kDegToRad);
   EXPECT_GT(old.delta_yaw_rad - kTrueDeltaYawRad, 5.0 * old.yaw_sigma_rad);
   EXPECT_TRUE(old.yaw_observable);  // which is what made it dangerous
   EXPECT_DOUBLE_EQ(old.omega_radps, 0.0);
   const MountCalibration old_exact = calibrate(observe(s, noise_free()), heading_trusted());
   print("ignored, exact", old_exact);
-  EXPECT_GT(old_exact.delta_yaw_rad - kTrueDeltaYawRad, 0.1 * kDeg);
+  EXPECT_GT(old_exact.delta_yaw_rad - kTrueDeltaYawRad, 0.1 * kDegToRad);
 
   // Standing 3 s at each end: more detections at two viewpoints, no more time moved.
   Scenario stands = calibration_manoeuvre(false, 3.0);
@@ -636,7 +639,7 @@ TEST(MountCalibration, HeadingDriftIsTakenOutOfTheMountYaw) {
   print("drift modelled", c);
   EXPECT_TRUE(c.converged);
   EXPECT_NEAR(c.delta_yaw_rad, kTrueDeltaYawRad, 3.0 * c.yaw_sigma_rad);
-  EXPECT_NEAR(c.delta_yaw_rad, kTrueDeltaYawRad, 0.05 * kDeg);
+  EXPECT_NEAR(c.delta_yaw_rad, kTrueDeltaYawRad, 0.05 * kDegToRad);
   EXPECT_NEAR(c.delta_y_m, kTrueDeltaYM, 3.0 * c.y_sigma_m);
   EXPECT_NEAR(c.omega_radps, kDriftRadps, 3.0 * c.omega_sigma_radps);
   EXPECT_LT(c.omega_sigma_radps, 0.1 * kDriftRadps);
@@ -652,7 +655,7 @@ TEST(MountCalibration, HeadingDriftIsTakenOutOfTheMountYaw) {
   // the priors' pull.
   const MountCalibration exact = calibrate(observe(s, noise_free()));
   print("drift noise-free", exact);
-  EXPECT_NEAR(exact.delta_yaw_rad, kTrueDeltaYawRad, 0.002 * kDeg);
+  EXPECT_NEAR(exact.delta_yaw_rad, kTrueDeltaYawRad, 0.002 * kDegToRad);
   EXPECT_NEAR(exact.delta_y_m, kTrueDeltaYM, 0.00005);
   EXPECT_NEAR(exact.omega_radps, kDriftRadps, 1e-7);
   EXPECT_LT(exact.rms_along_m, 0.0001);
@@ -660,7 +663,7 @@ TEST(MountCalibration, HeadingDriftIsTakenOutOfTheMountYaw) {
   Scenario large = s;
   large.drift.heading_rate_radps = 0.01;
   const MountCalibration l = calibrate(observe(large, noise_free()));
-  EXPECT_NEAR(l.delta_yaw_rad, kTrueDeltaYawRad, 0.002 * kDeg);
+  EXPECT_NEAR(l.delta_yaw_rad, kTrueDeltaYawRad, 0.002 * kDegToRad);
   EXPECT_NEAR(l.omega_radps, 0.01, 2e-6);  // the prior's pull: 1e-4 of it
   // Turning the heel's path instead of the axle's leaves 11 % of the drift and 0.3 mm of residual.
   MountCalibrationConfig heel;

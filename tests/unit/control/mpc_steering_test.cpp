@@ -24,7 +24,7 @@
 namespace forklift::control {
 namespace {
 
-constexpr double kDeg = std::numbers::pi / 180.0;
+using geometry::kDegToRad;
 
 // ------------------------------------------------------------------------------------------
 // The model.
@@ -410,7 +410,7 @@ struct Outcome {
 };
 
 constexpr double kBandLateralM = 0.005;
-constexpr double kBandHeadingRad = 0.3 * kDeg;
+constexpr double kBandHeadingRad = 0.3 * kDegToRad;
 constexpr double kHeelOffsetM = 0.45;
 
 // Drives `run_m` along the line y = 0 (direction +x) from the start, the truck stepped at 200 Hz
@@ -433,10 +433,10 @@ Outcome drive(SteeringController& controller, const SteeringGeometry& g, const S
   };
   sim::ForkliftModelParams params;
   params.steering_time_constant_s = 0.15;
-  params.steering_dead_band_rad = 0.3 * kDeg;
+  params.steering_dead_band_rad = 0.3 * kDegToRad;
   sim::ForkliftModel truck(params, 1);
   // Place the axle so that the tips (lead ahead of it) start at the given error.
-  const double yaw = s.heading_deg * kDeg;
+  const double yaw = s.heading_deg * kDegToRad;
   const geometry::Pose2 axle{-g.lead_m * std::cos(yaw), s.lateral_m - g.lead_m * std::sin(yaw),
                              yaw};
   const geometry::Pose2 heel = geometry::ahead(axle, kHeelOffsetM);
@@ -516,7 +516,7 @@ TEST(MpcSteering, ClosedLoopConvergesWithMeasurementNoise) {
   // weight keeps the steering from chasing it, and the tips still settle within the band.
   const SteeringGeometry g;
   MpcSteering mpc(g, MpcConfig{});
-  const Outcome a = drive(mpc, g, {0.3, 10.0, 0.4}, 12.0, {0.002, 0.1 * kDeg});
+  const Outcome a = drive(mpc, g, {0.3, 10.0, 0.4}, 12.0, {0.002, 0.1 * kDegToRad});
   std::printf("with noise 2 mm / 0.1 deg: within 5 mm / 0.3 deg after %.2f m\n",
               a.converged_after_m);
   EXPECT_LT(a.converged_after_m, 5.0);

@@ -15,21 +15,21 @@
 
 #include "control/reeds_shepp.hpp"
 #include "core/alloc_counter.hpp"
+#include "geometry/pose2.hpp"
 #include "sim/forklift_model.hpp"
 
 namespace forklift::control {
 namespace {
 
+using geometry::kDegToRad;
 using geometry::Pose2;
-constexpr double kPi = std::numbers::pi;
-constexpr double kDeg = kPi / 180.0;
 constexpr double kDt = 0.01;     // 100 Hz, the loop's rate
 constexpr double kHeelM = 0.45;  // drive axle to the vehicle frame (tine heel)
 
 sim::ForkliftModelParams plant_params() {
   sim::ForkliftModelParams p;
   p.steering_time_constant_s = 0.15;
-  p.steering_dead_band_rad = 0.3 * kDeg;
+  p.steering_dead_band_rad = 0.3 * kDegToRad;
   return p;
 }
 
@@ -38,7 +38,8 @@ Pose2 axle_of(const sim::ForkliftModel& m) {
   return geometry::ahead({s.x_m, s.y_m, s.yaw_rad}, -kHeelM);
 }
 
-std::unique_ptr<Path> plan(const Pose2& start, const Pose2& goal, const ReedsSheppOptions& o = {}) {
+std::unique_ptr<Path> plan_path(const Pose2& start, const Pose2& goal,
+                                const ReedsSheppOptions& o = {}) {
   auto path = std::make_unique<Path>();
   EXPECT_TRUE(plan_reeds_shepp(start, goal, o, *path).ok());
   return path;
@@ -124,12 +125,12 @@ double heading_error_rad(const Drive& r, const Pose2& goal) {
 // Arrived within 3 cm and 1 deg, on the plan (within 5 cm of it all the way), stopping to reverse
 // at every cusp and nowhere else, never beyond the limits.
 void expect_manoeuvre(const Pose2& start, const Pose2& goal) {
-  const auto path = plan(start, goal);
+  const auto path = plan_path(start, goal);
   const Drive r = drive(*path);
   EXPECT_TRUE(r.done);
   EXPECT_TRUE(r.within_limits);
   EXPECT_LT(position_error_m(r, goal), 0.03);
-  EXPECT_LT(heading_error_rad(r, goal), 1.0 * kDeg);
+  EXPECT_LT(heading_error_rad(r, goal), 1.0 * kDegToRad);
   EXPECT_LT(r.max_cross_track_m, 0.05);
   EXPECT_EQ(r.cusps_entered, path->cusps);
   EXPECT_EQ(r.reversals, path->cusps);
@@ -167,17 +168,18 @@ TEST(PathTracker, FromFourMetresToTheSideAndAnyHeading) {
   for (const double lateral_m : {4.0, -4.0, 1.0}) {
     for (const double heading_deg : {0.0, 30.0, 60.0, 90.0, -45.0, -90.0}) {
       SCOPED_TRACE(::testing::Message() << lateral_m << " m, " << heading_deg << " deg");
-      expect_manoeuvre({-3.0, lateral_m, heading_deg * kDeg}, goal);
+      expect_manoeuvre({-3.0, lateral_m, heading_deg * kDegToRad}, goal);
     }
   }
 }
 
 TEST(PathTracker, GoalsBehindAndManoeuvresWithCusps) {
   const Pose2 start{0.0, 0.0, 0.0};
-  for (const Pose2& goal :
-       {Pose2{-3.0, 0.0, 0.0}, Pose2{-3.0, 0.5, 0.3}, Pose2{-2.0, -1.5, -0.8},
-        Pose2{0.0, 1.0, 0.0} /* parallel shift */, Pose2{0.0, 0.0, kPi} /* turn on the spot */,
-        Pose2{1.0, -2.0, -kPi / 2}, Pose2{0.5, 0.3, 0.0}, Pose2{-4.0, 3.0, kPi / 2}}) {
+  for (const Pose2& goal : {Pose2{-3.0, 0.0, 0.0}, Pose2{-3.0, 0.5, 0.3}, Pose2{-2.0, -1.5, -0.8},
+                            Pose2{0.0, 1.0, 0.0} /* parallel shift */,
+                            Pose2{0.0, 0.0, std::numbers::pi} /* turn on the spot */,
+                            Pose2{1.0, -2.0, -std::numbers::pi / 2}, Pose2{0.5, 0.3, 0.0},
+                            Pose2{-4.0, 3.0, std::numbers::pi / 2}}) {
     SCOPED_TRACE(::testing::Message() << goal.x_m << ", " << goal.y_m << ", " << goal.yaw_rad);
     expect_manoeuvre(start, goal);
   }
@@ -188,10 +190,10 @@ TEST(PathTracker, StraightStopsOnThePointBothWays) {
     SCOPED_TRACE(length_m);
     const Pose2 start{1.0, 2.0, 0.4};
     const Pose2 goal = geometry::ahead(start, length_m);
-    const Drive r = drive(*plan(start, goal));
+    const Drive r = drive(*plan_path(start, goal));
     EXPECT_TRUE(r.done);
     EXPECT_LT(position_error_m(r, goal), 0.01);
-    EXPECT_LT(heading_error_rad(r, goal), 0.1 * kDeg);
+    EXPECT_LT(heading_error_rad(r, goal), 0.1 * kDegToRad);
   }
 }
 
@@ -199,14 +201,14 @@ TEST(PathTracker, StraightStopsOnThePointBothWays) {
 // 2 deg off, the point 2 m behind the axle brings the truck onto the line; the same law on the
 // axle itself or on the tine heel ahead of it turns the truck away.
 TEST(PathTracker, ReversingHoldsOnlyWithThePointBehindTheAxle) {
-  const auto path = plan({0, 0, 0}, {-8.0, 0.0, 0.0});
+  const auto path = plan_path({0, 0, 0}, {-8.0, 0.0, 0.0});
   DriveSetup setup;
-  setup.offset = {0.0, 0.10, 2.0 * kDeg};
+  setup.offset = {0.0, 0.10, 2.0 * kDegToRad};
   setup.timeout_s = 60.0;
   const Drive behind = drive(*path, setup);
   EXPECT_TRUE(behind.done);
   EXPECT_LT(position_error_m(behind, {-8.0, 0.0, 0.0}), 0.01);
-  EXPECT_LT(heading_error_rad(behind, {-8.0, 0.0, 0.0}), 0.5 * kDeg);
+  EXPECT_LT(heading_error_rad(behind, {-8.0, 0.0, 0.0}), 0.5 * kDegToRad);
   EXPECT_LT(behind.max_cross_track_m, 0.11);
   for (const double point_ahead_m : {0.0, 0.45}) {
     SCOPED_TRACE(point_ahead_m);
@@ -219,9 +221,9 @@ TEST(PathTracker, ReversingHoldsOnlyWithThePointBehindTheAxle) {
 // Forward the mirror image: the tine heel holds; a point 1 m behind the axle with k_theta / k_y
 // = 0.5 m does not.
 TEST(PathTracker, ForwardPointFarBehindTheAxleDoesNotHold) {
-  const auto path = plan({0, 0, 0}, {8.0, 0.0, 0.0});
+  const auto path = plan_path({0, 0, 0}, {8.0, 0.0, 0.0});
   DriveSetup setup;
-  setup.offset = {0.0, 0.10, 2.0 * kDeg};
+  setup.offset = {0.0, 0.10, 2.0 * kDegToRad};
   setup.config.forward = {2.0, 1.0, 0.45};
   const Drive heel = drive(*path, setup);
   EXPECT_LT(position_error_m(heel, {8.0, 0.0, 0.0}), 0.01);
@@ -233,7 +235,7 @@ TEST(PathTracker, ForwardPointFarBehindTheAxleDoesNotHold) {
 TEST(PathTracker, SlowsInTightCurvature) {
   // 3 m straight, then a quarter turn on a 1 m radius (1.01 rad of steering).
   const ReedsSheppOptions tight{1.0, 0.05};
-  const auto path = plan({0, 0, 0}, {4.0, 1.0, kPi / 2}, tight);
+  const auto path = plan_path({0, 0, 0}, {4.0, 1.0, std::numbers::pi / 2}, tight);
   ASSERT_EQ(path->cusps, 0);
   const PathTrackerConfig c;
   sim::ForkliftModel model(plant_params(), 1);
@@ -260,13 +262,13 @@ TEST(PathTracker, SlowsInTightCurvature) {
 // Whatever it is fed (poses off the path, noise, NaN), the commands stay within the limits, the
 // progress never goes back and nothing is allocated.
 TEST(PathTracker, CommandsStayWithinLimitsOnAnyInput) {
-  const auto path = plan({0, 0, 0}, {0.0, 1.0, 0.0});
+  const auto path = plan_path({0, 0, 0}, {0.0, 1.0, 0.0});
   const PathTrackerConfig c;
   PathTracker tracker(c);
   tracker.start(*path);
   std::mt19937_64 rng(3);
-  std::uniform_real_distribution<double> xy(-3.0, 3.0), yaw(-kPi, kPi), speed(-2.0, 2.0),
-      steer(-1.5, 1.5);
+  std::uniform_real_distribution<double> xy(-3.0, 3.0), yaw(-std::numbers::pi, std::numbers::pi),
+      speed(-2.0, 2.0), steer(-1.5, 1.5);
   const double nan = std::numeric_limits<double>::quiet_NaN();
   double last_steer = 0.0;
   std::size_t last_index = 0;
@@ -315,7 +317,7 @@ TEST(PathTracker, WithoutAPathItIsDone) {
 }
 
 TEST(PathTracker, AtTheGoalAlreadyItWaitsForStandstill) {
-  const auto path = plan({1, 1, 1}, {1, 1, 1});
+  const auto path = plan_path({1, 1, 1}, {1, 1, 1});
   ASSERT_EQ(path->count, 1u);
   PathTracker tracker{PathTrackerConfig{}};
   tracker.start(*path);

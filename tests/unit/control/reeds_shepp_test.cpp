@@ -12,7 +12,6 @@ namespace forklift::control {
 namespace {
 
 using geometry::Pose2;
-constexpr double kPi = std::numbers::pi;
 
 // A Path is ~100 kB: on the heap, not on the test's stack.
 std::unique_ptr<Path> plan(const Pose2& start, const Pose2& goal, const ReedsSheppOptions& o = {}) {
@@ -73,7 +72,7 @@ TEST(ReedsShepp, StraightAheadIsOneForwardStraight) {
 }
 
 TEST(ReedsShepp, GoalBehindIsOneReverseStraight) {
-  const Pose2 start{0.0, 0.0, kPi / 2};
+  const Pose2 start{0.0, 0.0, std::numbers::pi / 2};
   const Pose2 goal = geometry::ahead(start, -2.0);
   const auto p = plan(start, goal);
   EXPECT_NEAR(p->length_m, 2.0, 1e-9);
@@ -86,15 +85,15 @@ TEST(ReedsShepp, GoalBehindIsOneReverseStraight) {
 TEST(ReedsShepp, ArcSignsFollowTheProjectConvention) {
   const double r = 1.5;
   // A quarter turn to the left driving forward: the steering and the path both turn left.
-  const auto left = plan({0, 0, 0}, {r, r, kPi / 2});
-  EXPECT_NEAR(left->length_m, r * kPi / 2, 1e-9);
+  const auto left = plan({0, 0, 0}, {r, r, std::numbers::pi / 2});
+  EXPECT_NEAR(left->length_m, r * std::numbers::pi / 2, 1e-9);
   EXPECT_EQ(left->cusps, 0);
   EXPECT_EQ(left->samples[0].direction, 1);
   EXPECT_NEAR(left->samples[0].curvature_1pm, 1.0 / r, 1e-12);
   // Reversing a quarter turn with the steering to the left (yaw' = v tan(steer) / L < 0): the
   // heading falls as the truck travels, so the path's curvature is negative.
-  const auto back = plan({0, 0, 0}, {-r, r, -kPi / 2});
-  EXPECT_NEAR(back->length_m, r * kPi / 2, 1e-9);
+  const auto back = plan({0, 0, 0}, {-r, r, -std::numbers::pi / 2});
+  EXPECT_NEAR(back->length_m, r * std::numbers::pi / 2, 1e-9);
   EXPECT_EQ(back->cusps, 0);
   EXPECT_EQ(back->samples[0].direction, -1);
   EXPECT_NEAR(back->samples[0].curvature_1pm, -1.0 / r, 1e-12);
@@ -121,7 +120,7 @@ TEST(ReedsShepp, LateralShiftNeedsCusps) {
 
 TEST(ReedsShepp, RandomPathsAgreeWithTheKinematics) {
   std::mt19937_64 rng(7);
-  std::uniform_real_distribution<double> xy(-6.0, 6.0), yaw(-kPi, kPi);
+  std::uniform_real_distribution<double> xy(-6.0, 6.0), yaw(-std::numbers::pi, std::numbers::pi);
   for (int trial = 0; trial < 50; ++trial) {
     const Pose2 start{xy(rng), xy(rng), yaw(rng)};
     const Pose2 goal{xy(rng), xy(rng), yaw(rng)};

@@ -1,2 +1,2 @@
 file(GLOB CORE_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
-forklift_test(unit_core SOURCES ${CORE_TEST_SOURCES} LIBS forklift_core)
+forklift_test(unit_core CONCURRENT SOURCES ${CORE_TEST_SOURCES} LIBS forklift_core)

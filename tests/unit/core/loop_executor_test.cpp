@@ -1,12 +1,11 @@
 #include "core/loop_executor.hpp"
 
 #include <gtest/gtest.h>
-
-#include <atomic>
 #include <pthread.h>
 #include <sched.h>
 
 #include <array>
+#include <atomic>
 #include <cmath>
 #include <new>
 #include <numeric>
@@ -16,7 +15,7 @@
 namespace forklift::core {
 namespace {
 
-void* volatile g_sink = nullptr;
+void* volatile g_loop_sink = nullptr;
 
 LoopConfig at_rate(double hz, std::uint32_t warmup = 10) {
   LoopConfig config;
@@ -185,8 +184,8 @@ TEST(LoopExecutor, CountsExactlyOneAllocationPerAllocatingCycle) {
   loop.start([self](const Tick& tick) {
     // Warm-up cycles allocate too (not counted); measured ones allocate every fourth cycle.
     if (tick.cycle < 10 || tick.cycle % 4 == 0) {
-      g_sink = ::operator new(32);
-      ::operator delete(g_sink);
+      g_loop_sink = ::operator new(32);
+      ::operator delete(g_loop_sink);
     }
     if (tick.cycle + 1 == kCycles) self->request_stop();
   });

@@ -49,13 +49,13 @@ TEST(ModbusUrl, Tcp) {
   EXPECT_EQ(v6->to_string(), "modbus-tcp://[::1]:5020?unit=0&timeout_ms=100");
 }
 
-struct BadUrl {
+struct BadModbusUrl {
   std::string_view url;
   std::string_view message;
 };
 
 TEST(ModbusUrl, ErrorsSayWhatIsWrong) {
-  const std::array<BadUrl, 12> cases{{
+  const std::array<BadModbusUrl, 12> cases{{
       {"/dev/ttyUSB0",
        "not a Modbus URL: expected modbus-rtu:///dev/ttyUSB0?... or "
        "modbus-tcp://HOST:502"},
@@ -74,7 +74,7 @@ TEST(ModbusUrl, ErrorsSayWhatIsWrong) {
       {"modbus-tcp://h?timeout_ms=0",
        "timeout_ms must be a whole number of milliseconds in 1..60000"},
   }};
-  for (const BadUrl& c : cases) {
+  for (const BadModbusUrl& c : cases) {
     auto url = parse_modbus_url(c.url);
     ASSERT_FALSE(url.ok()) << c.url;
     EXPECT_EQ(url.error().code, ErrorCode::kInvalidArgument);

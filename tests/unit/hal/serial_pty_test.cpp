@@ -4,15 +4,14 @@
 #include <array>
 #include <string>
 
+#include "bytes_of.hpp"
 #include "hal/linux/pty_pair.hpp"
 #include "hal/linux/serial_stream.hpp"
 
 namespace forklift::hal {
 namespace {
 
-std::span<const std::uint8_t> bytes_of(const std::string& s) {
-  return {reinterpret_cast<const std::uint8_t*>(s.data()), s.size()};
-}
+using testing::bytes_of;
 
 std::string read_exactly(ByteStream& s, std::size_t want) {
   std::string out;

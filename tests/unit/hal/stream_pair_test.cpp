@@ -7,14 +7,14 @@
 #include <thread>
 #include <vector>
 
+#include "bytes_of.hpp"
+
 namespace forklift::hal {
 namespace {
 
 using Dir = StreamPair::Direction;
 
-std::span<const std::uint8_t> bytes_of(const std::string& s) {
-  return {reinterpret_cast<const std::uint8_t*>(s.data()), s.size()};
-}
+using testing::bytes_of;
 
 std::string read_all(ByteStream& s) {
   std::string out;

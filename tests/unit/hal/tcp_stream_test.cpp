@@ -11,12 +11,12 @@
 #include <thread>
 #include <vector>
 
+#include "bytes_of.hpp"
+
 namespace forklift::hal {
 namespace {
 
-std::span<const std::uint8_t> bytes_of(const std::string& s) {
-  return {reinterpret_cast<const std::uint8_t*>(s.data()), s.size()};
-}
+using testing::bytes_of;
 
 // Reads until `want` bytes came or the stream failed; waits in between.
 std::string read_exactly(ByteStream& s, std::size_t want, double timeout_s = 2.0) {

@@ -10,16 +10,17 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <numbers>
 #include <string>
 
+#include "geometry/pose2.hpp"
 #include "perception/pallet_detector.hpp"
 #include "perception/scan_file.hpp"
 
 namespace forklift::perception {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
-constexpr double kDeg = kPi / 180.0;
+using geometry::kDegToRad;
 
 std::filesystem::path data_dir() {
   return std::filesystem::path(FORKLIFT_SOURCE_DIR) / "tests/data/perception_regression";
@@ -51,8 +52,9 @@ void check_file(const std::string& name, bool with_voi) {
       ASSERT_TRUE(d.detected) << d.reason;
       EXPECT_NEAR(d.x_m, j["truth"]["x"].get<double>(), 0.03);
       EXPECT_NEAR(d.y_m, j["truth"]["y"].get<double>(), 0.03);
-      EXPECT_NEAR(std::remainder(d.yaw_rad - j["truth"]["yaw"].get<double>(), 2.0 * kPi), 0.0,
-                  1.5 * kDeg);
+      EXPECT_NEAR(
+          std::remainder(d.yaw_rad - j["truth"]["yaw"].get<double>(), 2.0 * std::numbers::pi), 0.0,
+          1.5 * kDegToRad);
       EXPECT_NEAR(d.width_m, j["truth"]["width"].get<double>(), 0.04);
       continue;
     }

@@ -22,7 +22,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-constexpr std::string_view kMagic = "FLTEST01";
+constexpr std::string_view kSegmentMagic = "FLTEST01";
 
 // A fresh directory per test, removed with everything in it.
 class TempDir {
@@ -86,7 +86,7 @@ std::vector<std::uintmax_t> sizes_in(const TempDir& dir) {
 TEST(RecordSegmentWriter, StartsANewSegmentBeforeARecordWouldPassTheLimit) {
   TempDir dir;
   // 8 bytes of magic and three 10-byte records reach the 38-byte limit exactly.
-  SegmentWriter writer(dir.path(), "scans", ".bin", kMagic, 38, 1 << 20);
+  SegmentWriter writer(dir.path(), "scans", ".bin", kSegmentMagic, 38, 1 << 20);
   EXPECT_EQ(writer.current_path(), dir / "scans-000001.bin");
   for (int i = 0; i < 7; ++i) {
     ASSERT_TRUE(writer.append(record_of(10, static_cast<std::uint8_t>(i))).ok());
@@ -100,14 +100,14 @@ TEST(RecordSegmentWriter, StartsANewSegmentBeforeARecordWouldPassTheLimit) {
   EXPECT_EQ(writer.segments_deleted(), 0U);
   EXPECT_EQ(writer.write_errors(), 0U);
   const auto second = read_all(dir / "scans-000002.bin");
-  EXPECT_EQ(std::string(second.begin(), second.begin() + 8), kMagic);
+  EXPECT_EQ(std::string(second.begin(), second.begin() + 8), kSegmentMagic);
   EXPECT_EQ(second[8], 3);
   EXPECT_EQ(second[37], 5);
 }
 
 TEST(RecordSegmentWriter, ARecordLargerThanTheLimitGetsASegmentOfItsOwn) {
   TempDir dir;
-  SegmentWriter writer(dir.path(), "scans", ".bin", kMagic, 30, 1 << 20);
+  SegmentWriter writer(dir.path(), "scans", ".bin", kSegmentMagic, 30, 1 << 20);
   ASSERT_TRUE(writer.append(record_of(100, 1)).ok());  // the first segment holds nothing yet
   ASSERT_TRUE(writer.append(record_of(10, 2)).ok());
   ASSERT_TRUE(writer.append(record_of(100, 3)).ok());
@@ -118,7 +118,7 @@ TEST(RecordSegmentWriter, ARecordLargerThanTheLimitGetsASegmentOfItsOwn) {
 TEST(RecordSegmentWriter, TheTotalBoundDeletesTheOldestAndKeepsTheNewest) {
   TempDir dir;
   // Segments of 8 + 2 * 10 = 28 bytes; at most 60 bytes in all: two whole segments.
-  SegmentWriter writer(dir.path(), "scans", ".bin", kMagic, 28, 60);
+  SegmentWriter writer(dir.path(), "scans", ".bin", kSegmentMagic, 28, 60);
   touch(dir / "loops-000001.txt", 1000);  // another prefix: not counted, not deleted
   for (int i = 0; i < 10; ++i) {
     ASSERT_TRUE(writer.append(record_of(10, static_cast<std::uint8_t>(i))).ok());
@@ -139,7 +139,7 @@ TEST(RecordSegmentWriter, TheTotalBoundDeletesTheOldestAndKeepsTheNewest) {
 
 TEST(RecordSegmentWriter, NeverDeletesTheCurrentSegment) {
   TempDir dir;
-  SegmentWriter writer(dir.path(), "scans", ".bin", kMagic, 1000, 20);
+  SegmentWriter writer(dir.path(), "scans", ".bin", kSegmentMagic, 1000, 20);
   for (int i = 0; i < 5; ++i) {
     ASSERT_TRUE(writer.append(record_of(10, 0)).ok());
   }
@@ -154,11 +154,11 @@ TEST(RecordSegmentWriter, ContinuesAfterTheHighestIndexAndNeverOverwrites) {
   touch(dir / "scans-000010.txt");  // another extension
   touch(dir / "scans-99.bin");      // not a segment name
   {
-    SegmentWriter writer(dir.path(), "scans", ".bin", kMagic, 1000, 1 << 20);
+    SegmentWriter writer(dir.path(), "scans", ".bin", kSegmentMagic, 1000, 1 << 20);
     EXPECT_EQ(writer.current_path(), dir / "scans-000008.bin");
     ASSERT_TRUE(writer.append(record_of(4, 1)).ok());
   }
-  SegmentWriter next(dir.path(), "scans", ".bin", kMagic, 1000, 1 << 20);
+  SegmentWriter next(dir.path(), "scans", ".bin", kSegmentMagic, 1000, 1 << 20);
   EXPECT_EQ(next.current_path(), dir / "scans-000009.bin");
   EXPECT_EQ(fs::file_size(dir / "scans-000003.bin"), 5U);
   EXPECT_EQ(fs::file_size(dir / "scans-000007.bin"), 5U);
@@ -169,7 +169,7 @@ TEST(RecordSegmentWriter, ContinuesAfterTheHighestIndexAndNeverOverwrites) {
 TEST(RecordSegmentWriter, SegmentsAlreadyThereCountTowardsTheTotal) {
   TempDir dir;
   touch(dir / "scans-000001.bin", 100);
-  SegmentWriter writer(dir.path(), "scans", ".bin", kMagic, 1000, 150);
+  SegmentWriter writer(dir.path(), "scans", ".bin", kSegmentMagic, 1000, 150);
   ASSERT_TRUE(writer.append(record_of(30, 1)).ok());
   EXPECT_TRUE(fs::exists(dir / "scans-000001.bin"));  // 100 + 38 <= 150
   ASSERT_TRUE(writer.append(record_of(30, 1)).ok());
@@ -180,7 +180,7 @@ TEST(RecordSegmentWriter, SegmentsAlreadyThereCountTowardsTheTotal) {
 TEST(RecordSegmentWriter, AFolderNamedLikeASegmentIsSkippedNotCountedNorDeleted) {
   TempDir dir;
   fs::create_directory(dir / "scans-000002.bin");
-  SegmentWriter writer(dir.path(), "scans", ".bin", kMagic, 18, 40);
+  SegmentWriter writer(dir.path(), "scans", ".bin", kSegmentMagic, 18, 40);
   EXPECT_EQ(writer.current_path(), dir / "scans-000001.bin");
   // One record per segment: 000001, then 000002 is taken, so 000003, 000004, 000005.
   for (int i = 0; i < 4; ++i) {
@@ -227,7 +227,7 @@ TEST(RecordSegmentWriter, AnUnusableDirectoryFailsAtConstructionNamingIt) {
   TempDir dir;
   const auto message_of = [](const std::string& path) -> std::string {
     try {
-      SegmentWriter writer(path, "scans", ".bin", kMagic, 100, 1000);
+      SegmentWriter writer(path, "scans", ".bin", kSegmentMagic, 100, 1000);
     } catch (const std::runtime_error& e) {
       return e.what();
     }
@@ -249,7 +249,7 @@ TEST(RecordSegmentWriter, ARotationIntoAReadOnlyDirectoryFailsAndTheNextAppendRe
     GTEST_SKIP() << "root writes into a read-only directory";
   }
   TempDir dir;
-  SegmentWriter writer(dir.path(), "scans", ".bin", kMagic, 28, 1 << 20);
+  SegmentWriter writer(dir.path(), "scans", ".bin", kSegmentMagic, 28, 1 << 20);
   ASSERT_TRUE(writer.append(record_of(10, 1)).ok());
   ASSERT_TRUE(writer.append(record_of(10, 2)).ok());
   fs::permissions(dir.path(), fs::perms::owner_read | fs::perms::owner_exec);
@@ -271,7 +271,7 @@ TEST(RecordSegmentWriter, ARotationIntoAReadOnlyDirectoryFailsAndTheNextAppendRe
 // ENOSPC, through the same write path); works as root too, unlike permissions.
 TEST(RecordSegmentWriter, AFailedWriteLeavesWholeRecordsAndTheNextAppendTriesAgain) {
   TempDir dir;
-  SegmentWriter writer(dir.path(), "scans", ".bin", kMagic, 1000, 1 << 20);
+  SegmentWriter writer(dir.path(), "scans", ".bin", kSegmentMagic, 1000, 1 << 20);
   std::vector<std::uint8_t> records;
   for (int i = 0; i < 2; ++i) {
     append_frame(records, record_of(10, static_cast<std::uint8_t>(i)));
@@ -303,7 +303,7 @@ TEST(RecordSegmentWriter, AFailedWriteLeavesWholeRecordsAndTheNextAppendTriesAga
 
   ASSERT_TRUE(writer.append(third).ok());
   const auto file = read_all(writer.current_path());
-  const FrameScan scan = scan_frames(file, kMagic);
+  const FrameScan scan = scan_frames(file, kSegmentMagic);
   EXPECT_EQ(scan.frames.size(), 3U);
   EXPECT_FALSE(scan.corrupt);
   EXPECT_EQ(scan.torn_tail_bytes, 0U);
@@ -312,7 +312,7 @@ TEST(RecordSegmentWriter, AFailedWriteLeavesWholeRecordsAndTheNextAppendTriesAga
 
 TEST(RecordSegmentWriter, SyncsAndMovesWithItsSegment) {
   TempDir dir;
-  SegmentWriter writer(dir.path(), "scans", ".bin", kMagic, 1000, 1 << 20);
+  SegmentWriter writer(dir.path(), "scans", ".bin", kSegmentMagic, 1000, 1 << 20);
   ASSERT_TRUE(writer.append(record_of(3, 1)).ok());
   EXPECT_TRUE(writer.sync().ok());
   SegmentWriter moved = std::move(writer);

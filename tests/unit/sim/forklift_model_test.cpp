@@ -6,11 +6,13 @@
 #include <numbers>
 #include <vector>
 
+#include "geometry/pose2.hpp"
+
 namespace forklift::sim {
 namespace {
 
 constexpr double kDt = 0.01;
-constexpr double kDeg = std::numbers::pi / 180.0;
+using geometry::kDegToRad;
 
 ActuatorInputs drive(double speed_mps, double steering_rad = 0.0) {
   ActuatorInputs in;
@@ -99,14 +101,14 @@ TEST(ForkliftModel, SteeringIsRateLimitedAndSaturates) {
   ForkliftModel model({}, 1);
   ActuatorInputs in = drive(0.0, 2.0);
   run(model, in, 0.5);
-  EXPECT_NEAR(model.state().steering_angle_rad, 60.0 * kDeg * 0.5, 1e-9);
+  EXPECT_NEAR(model.state().steering_angle_rad, 60.0 * kDegToRad * 0.5, 1e-9);
   run(model, in, 1.5);
-  EXPECT_NEAR(model.state().steering_angle_rad, 75.0 * kDeg, 1e-12);
+  EXPECT_NEAR(model.state().steering_angle_rad, 75.0 * kDegToRad, 1e-12);
   in.steering_angle_rad = -2.0;
   run(model, in, 1.0);  // 60 deg back from +75
-  EXPECT_NEAR(model.state().steering_angle_rad, 15.0 * kDeg, 1e-9);
+  EXPECT_NEAR(model.state().steering_angle_rad, 15.0 * kDegToRad, 1e-9);
   run(model, in, 3.0);
-  EXPECT_NEAR(model.state().steering_angle_rad, -75.0 * kDeg, 1e-12);
+  EXPECT_NEAR(model.state().steering_angle_rad, -75.0 * kDegToRad, 1e-12);
 }
 
 TEST(ForkliftModel, PositiveSteeringTurnsLeftForwardAndRightInReverse) {
@@ -206,14 +208,14 @@ TEST(ForkliftModel, TiltIsRateLimitedAndStaysInRange) {
   ActuatorInputs in;
   in.tilt_rad = 0.5;
   run(model, in, 1.0);
-  EXPECT_NEAR(model.state().tilt_rad, 4.0 * kDeg, 1e-9);
+  EXPECT_NEAR(model.state().tilt_rad, 4.0 * kDegToRad, 1e-9);
   run(model, in, 2.0);
-  EXPECT_NEAR(model.state().tilt_rad, 5.0 * kDeg, 1e-12);
+  EXPECT_NEAR(model.state().tilt_rad, 5.0 * kDegToRad, 1e-12);
   in.tilt_rad = -0.5;
   run(model, in, 2.0);
-  EXPECT_NEAR(model.state().tilt_rad, -3.0 * kDeg, 1e-9);
+  EXPECT_NEAR(model.state().tilt_rad, -3.0 * kDegToRad, 1e-9);
   run(model, in, 5.0);
-  EXPECT_NEAR(model.state().tilt_rad, -10.0 * kDeg, 1e-12);
+  EXPECT_NEAR(model.state().tilt_rad, -10.0 * kDegToRad, 1e-12);
 }
 
 TEST(ForkliftModel, EncoderCountIsTheFloorOfTheTravelInCounts) {

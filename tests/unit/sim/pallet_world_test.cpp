@@ -7,10 +7,12 @@
 #include <cmath>
 #include <numbers>
 
+#include "geometry/pose2.hpp"
+
 namespace forklift::sim {
 namespace {
 
-constexpr double kDeg = std::numbers::pi / 180.0;
+using geometry::kDegToRad;
 
 Scenario ground_epal(double x = 5.0, double y = 0.0, double yaw = 0.0) {
   Scenario s;
@@ -42,11 +44,12 @@ TEST(Obb, SeparatingAxes) {
   EXPECT_TRUE(obb_overlaps_aabb({0.5, 0.5, 0.5}, Eigen::Matrix3d::Identity(), half, box));
   EXPECT_FALSE(obb_overlaps_aabb({1.2, 0.5, 0.5}, Eigen::Matrix3d::Identity(), half, box));
   // Rotated 45 deg about z: its corner reaches 0.1 * sqrt(2) = 0.141 from its centre.
-  const Eigen::Matrix3d r = Eigen::AngleAxisd(45 * kDeg, Eigen::Vector3d::UnitZ()).matrix();
+  const Eigen::Matrix3d r = Eigen::AngleAxisd(45 * kDegToRad, Eigen::Vector3d::UnitZ()).matrix();
   EXPECT_TRUE(obb_overlaps_aabb({1.13, 0.5, 0.5}, r, half, box));
   EXPECT_FALSE(obb_overlaps_aabb({1.15, 0.5, 0.5}, r, half, box));
   // Near a box edge diagonally: only a cross-product axis separates them.
-  const Eigen::Matrix3d r2 = Eigen::AngleAxisd(45 * kDeg, Eigen::Vector3d(1, 1, 0).normalized()).matrix();
+  const Eigen::Matrix3d r2 =
+      Eigen::AngleAxisd(45 * kDegToRad, Eigen::Vector3d(1, 1, 0).normalized()).matrix();
   EXPECT_FALSE(obb_overlaps_aabb({1.2, 1.2, 0.5}, r2, Eigen::Vector3d(0.05, 0.05, 0.5), box));
 }
 
@@ -54,7 +57,7 @@ TEST(PalletWorld, CleanInsertionIsMeasuredAtTheFaceThenLiftCarriesThePallet) {
   PalletWorld w(ground_epal(5.0, 0.0));
   EXPECT_NEAR(w.slot_line_offset_m(), 0.0, 1e-9);
   // Drive straight in, 3 mm left of the slot line, turned 0.2 deg.
-  const double yaw = 0.2 * kDeg;
+  const double yaw = 0.2 * kDegToRad;
   double t = 0.0;
   for (double x = 2.0; x <= 4.97; x += 0.01, t += 0.05) {
     w.step(at(x, 0.003, yaw, kSlotTine), t);

@@ -11,10 +11,6 @@
 namespace forklift::sim {
 namespace {
 
-Aabb box(double x0, double x1, double y0, double y1, double z0, double z1) {
-  return Aabb{Eigen::Vector3d(x0, y0, z0), Eigen::Vector3d(x1, y1, z1)};
-}
-
 TEST(RayBoxEntry, HandComputedDistances) {
   int axis = -1;
   // Straight ahead onto the face x = 2.

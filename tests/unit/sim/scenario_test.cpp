@@ -6,10 +6,12 @@
 #include <numbers>
 #include <string>
 
+#include "geometry/pose2.hpp"
+
 namespace forklift::sim {
 namespace {
 
-constexpr double kDeg = std::numbers::pi / 180.0;
+using geometry::kDegToRad;
 
 const char* kContractExample = R"([pallet]
 type = "epal"
@@ -65,7 +67,7 @@ TEST(Scenario, ReadsTheContractExample) {
   EXPECT_EQ(s.pallet->type, PalletType::kEpal);
   EXPECT_DOUBLE_EQ(s.pallet->x_m, 6.0);
   EXPECT_DOUBLE_EQ(s.pallet->y_m, 0.4);
-  EXPECT_NEAR(s.pallet->yaw_rad, 8.0 * kDeg, 1e-12);
+  EXPECT_NEAR(s.pallet->yaw_rad, 8.0 * kDegToRad, 1e-12);
   EXPECT_EQ(s.pallet->on, Support::kTruck);
   EXPECT_DOUBLE_EQ(s.pallet->load_height_m, 0.8);
   ASSERT_TRUE(s.truck.has_value());
@@ -77,7 +79,7 @@ TEST(Scenario, ReadsTheContractExample) {
   EXPECT_DOUBLE_EQ(s.noise.dropout, 0.005);
   EXPECT_DOUBLE_EQ(s.noise.extrinsic_yaw_sigma_deg, 0.3);
   ASSERT_TRUE(s.randomize.pallet_yaw_rad.has_value());
-  EXPECT_NEAR((*s.randomize.pallet_yaw_rad)[0], -20.0 * kDeg, 1e-12);
+  EXPECT_NEAR((*s.randomize.pallet_yaw_rad)[0], -20.0 * kDegToRad, 1e-12);
   EXPECT_FALSE(s.randomize.start_x_m.has_value());
 }
 
@@ -143,8 +145,8 @@ TEST(Scenario, RandomizedDrawsInsideTheRangesDeterministically) {
     const Scenario s = randomized(base, seed);
     EXPECT_GE(s.pallet->x_m, 4.0);
     EXPECT_LE(s.pallet->x_m, 9.0);
-    EXPECT_LE(std::abs(s.pallet->yaw_rad), 20.0 * kDeg);
-    EXPECT_LE(std::abs(s.start.yaw_rad), 15.0 * kDeg);
+    EXPECT_LE(std::abs(s.pallet->yaw_rad), 20.0 * kDegToRad);
+    EXPECT_LE(std::abs(s.start.yaw_rad), 15.0 * kDegToRad);
     EXPECT_DOUBLE_EQ(s.start.x_m, 0.0);  // no range given: unchanged
     // The operator's volume of interest follows the pallet.
     EXPECT_NEAR(s.mission.voi[0] - s.pallet->x_m, 0.0, 1e-9);
