@@ -152,12 +152,16 @@ def init_script(selected, source, run_for, forkliftd):
     for binary, entry in sorted(selected.items()):
         env = " ".join(shell_quote(e) for e in entry["env"])
         filt = ":".join(entry["filters"])
+        # Each marker carries the guest's uptime, so the report can say where the time went.
         lines += [
-            f"echo 'ARM64BINARY {binary} {len(entry['filters'])}'",
+            "read up idle < /proc/uptime",
+            f"echo \"ARM64BINARY {binary} {len(entry['filters'])} $up\"",
             f"cd {shell_quote(entry['cwd'])}",
             f"env {env} timeout {int(entry['timeout'] * 4)} {shell_quote(binary)} "
             f"--gtest_brief=1 --gtest_color=no --gtest_filter={shell_quote(filt)} 2>&1",
-            "echo \"ARM64EXIT $?\"",
+            "rc=$?",
+            "read up idle < /proc/uptime",
+            "echo \"ARM64EXIT $rc $up\"",
         ]
     if run_for and forkliftd:
         lines += [
@@ -188,13 +192,14 @@ def parse(serial, selected):
     counts it: reported, not failed."""
     passed = skipped = failed = 0
     failures = []
+    durations = {}  # binary -> seconds in the guest
     current = None
     serial = re.sub(r"\x1b\[[0-9;]*m", "", serial)  # colour, should a binary still use it
     for line in serial.splitlines():
-        m = re.match(r"ARM64BINARY (\S+) (\d+)", line)
+        m = re.match(r"ARM64BINARY (\S+) (\d+)(?: ([\d.]+))?", line)
         if m:
             current = {"binary": m.group(1), "count": int(m.group(2)), "passed": 0,
-                       "skipped": 0, "failed": []}
+                       "skipped": 0, "failed": [], "start": float(m.group(3) or "nan")}
             continue
         if current is None:
             continue
@@ -207,9 +212,11 @@ def parse(serial, selected):
         m = re.match(r"\[  FAILED  \] (\S+\.\S+)", line)
         if m and m.group(1) not in current["failed"]:
             current["failed"].append(m.group(1))
-        m = re.match(r"ARM64EXIT (\d+)", line)
+        m = re.match(r"ARM64EXIT (\d+)(?: ([\d.]+))?", line)
         if m:
             rc = int(m.group(1))
+            durations[os.path.basename(current["binary"])] = \
+                float(m.group(2) or "nan") - current["start"]
             ran = current["passed"] + current["skipped"] + len(current["failed"])
             missing = current["count"] - ran
             passed += current["passed"]
@@ -221,12 +228,15 @@ def parse(serial, selected):
                 failures.append(f"{os.path.basename(current['binary'])}: exit {rc}, "
                                 f"{ran} of {current['count']} tests reported")
             current = None
-    return passed, skipped, failed, failures, "ARM64 done" in serial
+    return passed, skipped, failed, failures, durations, "ARM64 done" in serial
 
 
 def report(serial, selected, total, where):
     """Prints ctest-style counts from a console log; 0 when every selected test passed."""
-    passed, skipped, failed, failures, finished = parse(serial, selected)
+    passed, skipped, failed, failures, durations, finished = parse(serial, selected)
+    timed = sorted(((t, b) for b, t in durations.items() if t == t), reverse=True)
+    if timed:
+        print("guest seconds by binary: " + ", ".join(f"{b} {t:.0f}" for t, b in timed))
     for f in failures:
         print("FAILED " + f)
     print(f"{100 * (passed + skipped) // max(total, 1)}% tests passed, {failed} tests failed out "

@@ -93,6 +93,20 @@ grep -q "SteeringCmd" "$work/monitor.out" && grep -q "WheelReport" "$work/monito
   || fail "can monitor did not decode the frames: $(head -3 "$work/monitor.out")"
 ! grep -q "crc=BAD" "$work/monitor.out" || fail "can monitor saw a bad CRC"
 head -9 "$work/monitor.out"
+# Stop the commands only after the jog has carried the truck 1 m (about 2 s of the 5 s jog):
+# the truck's own odometer is checked against that below, and "moving" above can be seen after
+# 0.3 m, which left the distance to how long status and can monitor happened to take.
+far=""
+for _ in $(seq 1 100); do
+  motion=$(truck_motion)
+  distance=${motion#* }
+  if awk -v d="$distance" -v s="$start" 'BEGIN { exit !(d - s >= 1.0) }'; then
+    far=yes
+    break
+  fi
+  sleep 0.05
+done
+[[ -n $far ]] || fail "the jog did not carry the truck 1 m (odometry $distance m from $start m)"
 
 kill -9 "$daemon_pid"            # the command stream stops dead
 sleep 1.5                        # the truck times out (100 ms) and brakes to a stop
