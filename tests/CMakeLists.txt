@@ -8,15 +8,25 @@ include(GoogleTest)
 # algorithm tests have nothing for it to find.
 function(forklift_test name)
   cmake_parse_arguments(T "CONCURRENT" "" "SOURCES;LIBS;LABELS" ${ARGN})
-  if(T_CONCURRENT)
-    list(APPEND T_LABELS concurrent)
-    set_property(GLOBAL APPEND PROPERTY FORKLIFT_CONCURRENT_TESTS ${name})
-  endif()
   add_executable(${name} ${T_SOURCES})
   target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest GTest::gmock GTest::gtest_main)
   target_compile_definitions(${name} PRIVATE FORKLIFT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "${T_LABELS}"
                        ENVIRONMENT "FORKLIFT_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
+  if(T_CONCURRENT)
+    set_property(GLOBAL APPEND PROPERTY FORKLIFT_CONCURRENT_TESTS ${name})
+    # A second label cannot go through gtest_discover_tests' PROPERTIES (its list is flattened
+    # into the post-build command line, and "unit;concurrent" arrives as two arguments that
+    # shift every property after them). A test include file that ctest reads after the
+    # discovered list sets both labels on each discovered test instead.
+    list(APPEND T_LABELS concurrent)
+    set(labels_file ${CMAKE_CURRENT_BINARY_DIR}/${name}_labels.cmake)
+    file(WRITE ${labels_file}
+         "foreach(test IN LISTS ${name}_TESTS)\n"
+         "  set_tests_properties(\"\${test}\" PROPERTIES LABELS \"${T_LABELS}\")\n"
+         "endforeach()\n")
+    set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${labels_file})
+  endif()
 endfunction()
 
 add_subdirectory(unit)

@@ -37,7 +37,7 @@ forklift_fuzz_target(fuzz_command_request
           ${PROJECT_SOURCE_DIR}/src/app/command_dispatch.cpp
           ${PROJECT_SOURCE_DIR}/src/app/control_loop.cpp
           ${PROJECT_SOURCE_DIR}/src/app/autonomy.cpp
-  LIBS forklift_mission forklift_sim forklift_estop forklift_mast_sensor
+  LIBS forklift_mission forklift_safety forklift_sim forklift_estop forklift_mast_sensor
        nlohmann_json::nlohmann_json Eigen3::Eigen)
 
 add_custom_target(fuzz_targets DEPENDS ${FORKLIFT_FUZZ_TARGETS})
