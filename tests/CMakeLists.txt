@@ -8,6 +8,10 @@ include(GoogleTest)
 # algorithm tests have nothing for it to find.
 function(forklift_test name)
   cmake_parse_arguments(T "CONCURRENT" "" "SOURCES;LIBS;LABELS" ${ARGN})
+  # Never empty: an empty value would drop out of PROPERTIES and make "ENVIRONMENT" the label.
+  if(NOT T_LABELS)
+    set(T_LABELS unit)
+  endif()
   add_executable(${name} ${T_SOURCES})
   target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest GTest::gmock GTest::gtest_main)
   target_compile_definitions(${name} PRIVATE FORKLIFT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
