@@ -143,7 +143,10 @@ def init_script(selected, source, run_for, forkliftd):
         "mkdir -p /dev/pts /dev/shm",
         "mount -t devpts devpts /dev/pts",
         "mount -t tmpfs tmpfs /dev/shm",
-        "mount -t tmpfs tmpfs /tmp",
+        # The initramfs root is already writable memory: /tmp stays a plain folder of it, since
+        # a tmpfs mounted there would hide a build tree that lives under /tmp (a clone in /tmp).
+        "mkdir -p /tmp",
+        "chmod 1777 /tmp",
         "mount -t tmpfs tmpfs /run",
         "ip link set lo up",
         "export HOME=/root PATH=/bin",
