@@ -196,11 +196,11 @@ void SimHokuyo::handle_line(std::string_view line, double now_s) {
     output_.push_back('\n');
     return;
   }
-  if (code == "MD" || code == "MS" || code == "ME") {
+  if (code == "MD" || code == "MS" || code == "ME" || code == "ND" || code == "NE") {
     if (booting) return reply(line, "10");
     return handle_measurement(line, cmd, tag, now_s);
   }
-  if (code == "GD" || code == "GS" || code == "GE") {
+  if (code == "GD" || code == "GS" || code == "GE" || code == "HD" || code == "HE") {
     if (booting) return reply(line, "10");
     return handle_single(line, cmd, now_s);
   }
@@ -357,6 +357,7 @@ void SimHokuyo::handle_measurement(std::string_view echo, std::string_view cmd,
 
   Measurement& m = measurement_;
   m.intensity = cmd[1] == 'E';
+  m.multi_echo = cmd[0] == 'N';
   m.chars = cmd[1] == 'S' ? 2 : 3;
   m.start = static_cast<std::uint16_t>(start);
   m.end = static_cast<std::uint16_t>(end);
@@ -386,7 +387,8 @@ void SimHokuyo::handle_single(std::string_view echo, std::string_view cmd, doubl
   Single& s = single_;
   s.pending = true;
   s.chars = cmd[1] == 'S' ? 2 : 3;
-  s.intensity = cmd[1] == 'E';  // GE: range and intensity, as ME is to MD
+  s.intensity = cmd[1] == 'E';   // GE: range and intensity, as ME is to MD
+  s.multi_echo = cmd[0] == 'H';  // HD/HE: every echo, as ND/NE
   s.start = static_cast<std::uint16_t>(start);
   s.end = static_cast<std::uint16_t>(end);
   s.cluster = static_cast<std::uint16_t>(cluster);
@@ -404,9 +406,9 @@ void SimHokuyo::stop_measurement() {
 
 // --- scans --------------------------------------------------------------------------------------
 
-void SimHokuyo::append_scan_data(const hokuyo::Scan& scan, bool intensity, int chars,
-                                 std::uint16_t start, std::uint16_t end, std::uint16_t cluster,
-                                 std::string& encoded) const {
+void SimHokuyo::append_scan_data(const hokuyo::Scan& scan, bool intensity, bool multi_echo,
+                                 int chars, std::uint16_t start, std::uint16_t end,
+                                 std::uint16_t cluster, std::string& encoded) const {
   const LidarGeometry& g = params_.geometry;
   const auto dmin = static_cast<std::uint32_t>(std::lround(g.dmin_m * 1000.0));
   const auto dmax = static_cast<std::uint32_t>(std::lround(g.dmax_m * 1000.0));
@@ -417,6 +419,7 @@ void SimHokuyo::append_scan_data(const hokuyo::Scan& scan, bool intensity, int c
     std::uint32_t value = 0;
     float level = 0.0f;
     bool found = false;
+    std::size_t chosen = 0;
     for (std::uint32_t step = first; step <= last; ++step) {
       const std::size_t i = step - scan.first_step;
       if (i >= scan.count || !scan.valid(i)) continue;
@@ -427,6 +430,7 @@ void SimHokuyo::append_scan_data(const hokuyo::Scan& scan, bool intensity, int c
         value = mm;
         level = scan.intensities[i];
         found = true;
+        chosen = i;
       }
     }
     if (!found) {
@@ -437,6 +441,20 @@ void SimHokuyo::append_scan_data(const hokuyo::Scan& scan, bool intensity, int c
     if (intensity) {
       scip::append_encoded(encoded, static_cast<std::uint32_t>(std::clamp(level, 0.0f, 262143.0f)),
                            3);
+    }
+    if (!multi_echo || !found) continue;
+    // ND/NE/HD/HE: the later echoes of the chosen step, each after an '&' (urg_library's
+    // reading of the format). The scan holds no intensity for them: 0 is sent.
+    for (std::size_t e = 0; e + 1 < scan.echoes && e < scan.extra_echoes_m[chosen].size(); ++e) {
+      const float r = scan.extra_echoes_m[chosen][e];
+      if (!std::isfinite(r)) break;
+      encoded.push_back('&');
+      scip::append_encoded(
+          encoded,
+          static_cast<std::uint32_t>(std::clamp<long>(
+              std::lround(r * 1000.0f), static_cast<long>(dmin), static_cast<long>(limit))),
+          chars);
+      if (intensity) scip::append_encoded(encoded, 0, 3);
     }
   }
 }
@@ -487,8 +505,8 @@ void SimHokuyo::complete_revolution(std::uint64_t k) {
     frame.push_back('\n');
     scip::append_line(frame, "00");
     scip::append_line(frame, stamp);
-    append_scan_data(scan_, single_.intensity, single_.chars, single_.start, single_.end,
-                     single_.cluster, encoded);
+    append_scan_data(scan_, single_.intensity, single_.multi_echo, single_.chars, single_.start,
+                     single_.end, single_.cluster, encoded);
     scip::append_data_block(frame, encoded);
     frame.push_back('\n');
     single_.pending = false;
@@ -505,7 +523,7 @@ void SimHokuyo::complete_revolution(std::uint64_t k) {
     frame.push_back('\n');
     scip::append_line(frame, "99");
     scip::append_line(frame, stamp);
-    append_scan_data(scan_, m.intensity, m.chars, m.start, m.end, m.cluster, encoded);
+    append_scan_data(scan_, m.intensity, m.multi_echo, m.chars, m.start, m.end, m.cluster, encoded);
     scip::append_data_block(frame, encoded);
     frame.push_back('\n');
     emit_frame(frame);

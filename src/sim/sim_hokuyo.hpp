@@ -115,8 +115,9 @@ class SimHokuyo {
   void handle_cr(std::string_view echo, std::string_view cmd);
   void stop_measurement();
   void complete_revolution(std::uint64_t k);
-  void append_scan_data(const hokuyo::Scan& scan, bool intensity, int chars, std::uint16_t start,
-                        std::uint16_t end, std::uint16_t cluster, std::string& encoded) const;
+  void append_scan_data(const hokuyo::Scan& scan, bool intensity, bool multi_echo, int chars,
+                        std::uint16_t start, std::uint16_t end, std::uint16_t cluster,
+                        std::string& encoded) const;
   void emit_frame(const std::string& frame);
   void reset_timer(double now_s, std::uint32_t value_ms);
   void finish_boot();
@@ -139,9 +140,10 @@ class SimHokuyo {
   static constexpr std::uint32_t kDefaultBitRate = 115200;
   std::uint32_t bit_rate_ = kDefaultBitRate;
 
-  // The running MD/MS/ME stream.
+  // The running MD/MS/ME/ND/NE stream.
   struct Measurement {
     bool intensity = false;
+    bool multi_echo = false;  // ND/NE: every echo of a step, '&' before the second and third
     int chars = 3;
     std::uint16_t start = 0, end = 0, cluster = 1;
     std::uint32_t interval = 0;
@@ -151,10 +153,11 @@ class SimHokuyo {
     std::string echo_head;  // command up to the scan count
     std::string tag;        // ";..." or empty
   } measurement_;
-  // A pending GD/GS: answered with the first revolution that starts after the request.
+  // A pending GD/GS/GE/HD/HE: answered with the first revolution that starts after the request.
   struct Single {
     bool pending = false;
     bool intensity = false;
+    bool multi_echo = false;
     int chars = 3;
     std::uint16_t start = 0, end = 0, cluster = 1;
     std::uint64_t revolution = 0;

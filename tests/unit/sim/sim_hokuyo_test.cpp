@@ -3,9 +3,11 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <memory>
 #include <string>
 #include <vector>
 
+#include "hokuyo/scip_decoder.hpp"
 #include "sim/scip_encoder.hpp"
 
 namespace forklift::sim {
@@ -308,6 +310,97 @@ TEST(SimHokuyo, GeReturnsOneScanWithIntensities) {
   const std::string out = d.take_output();
   EXPECT_EQ(out.size(), 13u + 4 + 6 + 1081 * 6 + 102 * 2 + 1);
   EXPECT_EQ(d.state(), DeviceState::kIdle);
+}
+
+// A wrapped load seen through its film: at step 10 the first echo is the film (0.8 m), then the
+// block behind it (1.5 m) and the wall (2.0 m); step 20 has two echoes; every other step one.
+void multi_echo_source(double stamp, std::uint64_t index, Scan& s) {
+  golden_source(stamp, index, s);
+  s.echoes = 3;
+  const float none = std::nanf("");
+  for (auto& extra : s.extra_echoes_m) extra = {none, none};
+  s.ranges_m[10] = 0.8f;
+  s.extra_echoes_m[10] = {1.5f, 2.0f};
+  s.extra_echoes_m[20] = {3.0f, none};
+}
+
+// Every scan in `bytes`, as the driver's decoder reads it.
+std::vector<Scan> decoded_scans(const std::string& bytes, hokuyo::scip::DecoderCounters& counters) {
+  hokuyo::scip::Decoder decoder;
+  decoder.set_range_limits(23, 60000);
+  std::vector<Scan> scans;
+  auto target = std::make_unique<Scan>();
+  decoder.set_scan_target(target.get());
+  for (const char c : bytes) {
+    if (decoder.feed(static_cast<std::uint8_t>(c)) == hokuyo::scip::Event::kScan)
+      scans.push_back(*target);
+  }
+  counters = decoder.counters();
+  return scans;
+}
+
+// HD (SCIP 2.0, multi-echo single scan): each later echo of a step follows an '&'.
+TEST(SimHokuyo, HdPutsEachLaterEchoAfterAnAmpersand) {
+  SimHokuyo d(params_at(16000000), multi_echo_source, 0.0);
+  (void)send(d, "BM\n", 0.0);
+  EXPECT_EQ(send(d, "HD0010001100\n", 0.001), "");
+  d.step(0.05);
+  std::string stamp;
+  scip::append_encoded(stamp, 16000025, 4);
+  std::string stamp_line;
+  scip::append_line(stamp_line, stamp);
+  std::string data;
+  scip::append_encoded(data, 800, 3);
+  data.push_back('&');
+  scip::append_encoded(data, 1500, 3);
+  data.push_back('&');
+  scip::append_encoded(data, 2000, 3);
+  scip::append_encoded(data, 1000, 3);  // step 11: one echo, no '&'
+  std::string data_line;
+  scip::append_line(data_line, data);
+  EXPECT_EQ(data.size(), 3u + 1 + 3 + 1 + 3 + 3);
+  EXPECT_EQ(d.take_output(), "HD0010001100\n00P\n" + stamp_line + data_line + "\n");
+}
+
+// ND and NE streams decode in the project's own driver with every echo where it was, and MD of
+// the same scene sends the first echo only.
+TEST(SimHokuyo, NdAndNeStreamsCarryEveryEchoToTheDriver) {
+  for (const std::string cmd : {"ND0000108001001\n", "NE0000108001001\n"}) {
+    SCOPED_TRACE(cmd);
+    SimHokuyo d(params_at(0), multi_echo_source, 0.0);
+    (void)send(d, "BM\n", 0.0);
+    (void)send(d, cmd, 0.0);
+    d.step(0.05);
+    hokuyo::scip::DecoderCounters counters;
+    const std::vector<Scan> scans = decoded_scans(d.take_output(), counters);
+    ASSERT_EQ(scans.size(), 1u);
+    EXPECT_EQ(counters.checksum_errors, 0u);
+    EXPECT_EQ(counters.malformed, 0u);
+    const Scan& s = scans[0];
+    ASSERT_EQ(s.count, 1081);
+    EXPECT_NEAR(s.ranges_m[10], 0.8f, 1e-6);
+    EXPECT_NEAR(s.extra_echoes_m[10][0], 1.5f, 1e-6);
+    EXPECT_NEAR(s.extra_echoes_m[10][1], 2.0f, 1e-6);
+    EXPECT_NEAR(s.extra_echoes_m[20][0], 3.0f, 1e-6);
+    EXPECT_TRUE(std::isnan(s.extra_echoes_m[20][1]));
+    EXPECT_TRUE(std::isnan(s.extra_echoes_m[30][0]));
+    EXPECT_NEAR(s.ranges_m[540], 1.234f, 1e-6);
+    if (cmd[1] == 'E') {
+      EXPECT_TRUE(s.has_intensity);
+      EXPECT_EQ(s.intensities[540], 5432.0f);  // the first echo's intensity
+      EXPECT_EQ(s.intensities[10], 100.0f);
+    }
+  }
+  SimHokuyo d(params_at(0), multi_echo_source, 0.0);
+  (void)send(d, "BM\n", 0.0);
+  (void)send(d, "MD0000108001001\n", 0.0);
+  d.step(0.05);
+  const std::string md = d.take_output();
+  EXPECT_EQ(md.find('&'), std::string::npos);
+  hokuyo::scip::DecoderCounters counters;
+  const std::vector<Scan> scans = decoded_scans(md, counters);
+  ASSERT_EQ(scans.size(), 1u);
+  EXPECT_NEAR(scans[0].ranges_m[10], 0.8f, 1e-6);
 }
 
 TEST(SimHokuyo, TimerDriftAndWrap) {
