@@ -47,6 +47,15 @@ std::string send(SimHokuyo& d, const std::string& bytes, double now) {
   return d.take_output();
 }
 
+// A scan's timestamp line: the 24-bit timer in four characters, its checksum and LF.
+std::string timestamp_line(std::uint32_t timer_ms) {
+  std::string stamp;
+  scip::append_encoded(stamp, timer_ms, 4);
+  std::string line;
+  scip::append_line(line, stamp);
+  return line;
+}
+
 TEST(ScipEncoder, ChecksumsAndEncodingsOfTheReferencePage) {
   EXPECT_EQ(scip::checksum("00"), 'P');
   EXPECT_EQ(scip::checksum("99"), 'b');
@@ -299,10 +308,7 @@ TEST(SimHokuyo, GeReturnsOneScanWithIntensities) {
   (void)send(d, "BM\n", 0.0);
   EXPECT_EQ(send(d, "GE0540054000\n", 0.001), "");
   d.step(0.05);
-  std::string stamp;
-  scip::append_encoded(stamp, 16000025, 4);
-  std::string stamp_line;
-  scip::append_line(stamp_line, stamp);
+  const std::string stamp_line = timestamp_line(16000025);
   EXPECT_EQ(d.take_output(), "GE0540054000\n00P\n" + stamp_line + "0CB1DhB\n\n");
   // The whole scan: 1081 x 6 characters = 101 lines of 64 and one of 22.
   (void)send(d, "GE0000108000\n", 0.05);
@@ -345,10 +351,7 @@ TEST(SimHokuyo, HdPutsEachLaterEchoAfterAnAmpersand) {
   (void)send(d, "BM\n", 0.0);
   EXPECT_EQ(send(d, "HD0010001100\n", 0.001), "");
   d.step(0.05);
-  std::string stamp;
-  scip::append_encoded(stamp, 16000025, 4);
-  std::string stamp_line;
-  scip::append_line(stamp_line, stamp);
+  const std::string stamp_line = timestamp_line(16000025);
   std::string data;
   scip::append_encoded(data, 800, 3);
   data.push_back('&');
