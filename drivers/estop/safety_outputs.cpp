@@ -56,9 +56,9 @@ Result<std::unique_ptr<hal::GpioLines>> open_one(const std::string& url_text,
 }  // namespace
 
 Result<SafetyGpio> open_safety_gpio(const SafetyGpioUrls& urls, const char* consumer) {
-  if (urls.estop.empty()) return Error{ErrorCode::kInvalidArgument, 0, "no e-stop GPIO line"};
+  if (urls.estop.empty()) return invalid_argument("no e-stop GPIO line");
   if (urls.relay.empty()) {
-    return Error{ErrorCode::kInvalidArgument, 0, "no autonomy-enable relay GPIO line"};
+    return invalid_argument("no autonomy-enable relay GPIO line");
   }
   SafetyGpio out;
   auto estop = open_one(urls.estop, hal::GpioDirection::kInput, consumer);

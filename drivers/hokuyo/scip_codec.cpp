@@ -28,13 +28,12 @@ class CommandWriter {
   }
   Result<CommandLine> finish(std::string_view tag) {
     if (!valid_tag(tag)) {
-      return Error{ErrorCode::kInvalidArgument, 0,
-                   "SCIP string characters: at most 16 of A-Z a-z 0-9 space . _ + @"};
+      return invalid_argument("SCIP string characters: at most 16 of A-Z a-z 0-9 space . _ + @");
     }
     if (!tag.empty() && !(put(';') && put(tag))) {
-      return Error{ErrorCode::kInvalidArgument, 0, "SCIP command line too long"};
+      return invalid_argument("SCIP command line too long");
     }
-    if (!put('\n')) return Error{ErrorCode::kInvalidArgument, 0, "SCIP command line too long"};
+    if (!put('\n')) return invalid_argument("SCIP command line too long");
     return line_;
   }
 
@@ -193,7 +192,7 @@ Result<CommandLine> encode_simple(Command command, std::string_view tag) {
     case Command::kRB:
       break;
     default:
-      return Error{ErrorCode::kInvalidArgument, 0, "not a SCIP command without parameters"};
+      return invalid_argument("not a SCIP command without parameters");
   }
   CommandWriter w;
   w.put(to_string(command));
@@ -201,7 +200,7 @@ Result<CommandLine> encode_simple(Command command, std::string_view tag) {
 }
 
 Result<CommandLine> encode_time(int mode, std::string_view tag) {
-  if (mode < 0 || mode > 2) return Error{ErrorCode::kInvalidArgument, 0, "TM mode must be 0..2"};
+  if (mode < 0 || mode > 2) return invalid_argument("TM mode must be 0..2");
   CommandWriter w;
   w.put("TM");
   w.put(static_cast<char>('0' + mode));
@@ -210,19 +209,19 @@ Result<CommandLine> encode_time(int mode, std::string_view tag) {
 
 Result<CommandLine> encode_scan(const ScanRequest& request, std::string_view tag) {
   const DataFormat format = data_format(request.command);
-  if (format.range_chars == 0) return Error{ErrorCode::kInvalidArgument, 0, "not a data command"};
+  if (format.range_chars == 0) return invalid_argument("not a data command");
   if (request.start_step > 9999 || request.end_step > 9999) {
-    return Error{ErrorCode::kInvalidArgument, 0, "scan steps must be 0..9999"};
+    return invalid_argument("scan steps must be 0..9999");
   }
   if (request.end_step < request.start_step) {
-    return Error{ErrorCode::kInvalidArgument, 0, "scan end step before start step"};
+    return invalid_argument("scan end step before start step");
   }
-  if (request.cluster > 99) return Error{ErrorCode::kInvalidArgument, 0, "cluster must be 0..99"};
+  if (request.cluster > 99) return invalid_argument("cluster must be 0..99");
   if (format.continuous && request.interval > 9) {
-    return Error{ErrorCode::kInvalidArgument, 0, "scan interval must be 0..9"};
+    return invalid_argument("scan interval must be 0..9");
   }
   if (format.continuous && request.scans > 99) {
-    return Error{ErrorCode::kInvalidArgument, 0, "scan count must be 0..99"};
+    return invalid_argument("scan count must be 0..99");
   }
   CommandWriter w;
   w.put(to_string(request.command));

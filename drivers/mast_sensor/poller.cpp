@@ -10,10 +10,10 @@ namespace forklift::mast_sensor {
 Result<void> validate(const PollerConfig& config) {
   if (auto r = validate(config.map, config.calibration); !r) return r;
   if (!(config.rate_hz > 0.0 && config.rate_hz <= 1000.0)) {
-    return Error{ErrorCode::kInvalidArgument, 0, "mast sensor poll rate must be in (0, 1000] Hz"};
+    return invalid_argument("mast sensor poll rate must be in (0, 1000] Hz");
   }
   if (config.attempts < 1 || config.attempts > 10) {
-    return Error{ErrorCode::kInvalidArgument, 0, "mast sensor attempts must be 1..10"};
+    return invalid_argument("mast sensor attempts must be 1..10");
   }
   return ok();
 }

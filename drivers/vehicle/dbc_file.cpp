@@ -441,7 +441,7 @@ Result<std::int64_t> dbc_extract_raw(const DbcSignal& signal, std::span<const st
   }
   if (signal.length == 0 || signal.length > 64 ||
       signal.start_bit + signal.length > data.size() * 8) {
-    return Error{ErrorCode::kInvalidArgument, 0, "dbc: signal outside the payload"};
+    return invalid_argument("dbc: signal outside the payload");
   }
   std::uint64_t raw = 0;
   for (std::uint32_t i = 0; i < signal.length; ++i) {
@@ -463,7 +463,7 @@ Result<void> dbc_insert_raw(const DbcSignal& signal, std::int64_t raw,
   }
   if (signal.length == 0 || signal.length > 64 ||
       signal.start_bit + signal.length > data.size() * 8) {
-    return Error{ErrorCode::kInvalidArgument, 0, "dbc: signal outside the payload"};
+    return invalid_argument("dbc: signal outside the payload");
   }
   const auto bits = static_cast<std::uint64_t>(raw);
   for (std::uint32_t i = 0; i < signal.length; ++i) {

@@ -36,8 +36,7 @@ class FakeCanBus::Endpoint final : public CanBus {
   }
 
   Result<void> send(const CanFrame& frame) override {
-    if (frame.len > 8)
-      return Error{ErrorCode::kInvalidArgument, 0, "CAN frame longer than 8 bytes"};
+    if (frame.len > 8) return invalid_argument("CAN frame longer than 8 bytes");
     if (bus_off_.load(std::memory_order_acquire)) {
       tx_dropped_.fetch_add(1, std::memory_order_relaxed);
       return Error{ErrorCode::kBusOff, 0, "CAN controller is bus-off"};
@@ -133,8 +132,7 @@ class FakeCanBus::Endpoint final : public CanBus {
   }
 
   Result<void> set_filters(std::span<const CanFilter> filters) override {
-    if (filters.size() > kMaxFilters)
-      return Error{ErrorCode::kInvalidArgument, 0, "too many CAN filters"};
+    if (filters.size() > kMaxFilters) return invalid_argument("too many CAN filters");
     std::copy(filters.begin(), filters.end(), filters_.begin());
     filter_count_ = filters.size();
     return ok();

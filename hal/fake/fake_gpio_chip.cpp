@@ -6,7 +6,7 @@ FakeGpioChip::FakeGpioChip(std::size_t lines)
     : count_(lines), lines_(std::make_unique<Line[]>(lines)) {}
 
 Result<bool> FakeGpioChip::read(std::size_t index) {
-  if (index >= count_) return Error{ErrorCode::kInvalidArgument, 0, "gpio line index out of range"};
+  if (index >= count_) return invalid_argument("gpio line index out of range");
   const Line& line = lines_[index];
   const int stuck = line.stuck.load(std::memory_order_acquire);
   if (stuck != 0) return stuck == 2;
@@ -14,7 +14,7 @@ Result<bool> FakeGpioChip::read(std::size_t index) {
 }
 
 Result<void> FakeGpioChip::write(std::size_t index, bool value) {
-  if (index >= count_) return Error{ErrorCode::kInvalidArgument, 0, "gpio line index out of range"};
+  if (index >= count_) return invalid_argument("gpio line index out of range");
   lines_[index].output.store(value, std::memory_order_release);
   lines_[index].writes.fetch_add(1, std::memory_order_relaxed);
   return ok();
@@ -28,7 +28,7 @@ void FakeGpioChip::set_input(std::size_t index, bool value) {
 }
 
 Result<std::size_t> FakeGpioChip::take_edges(std::size_t index) {
-  if (index >= count_) return Error{ErrorCode::kInvalidArgument, 0, "gpio line index out of range"};
+  if (index >= count_) return invalid_argument("gpio line index out of range");
   return lines_[index].edges.exchange(0, std::memory_order_acq_rel);
 }
 

@@ -300,7 +300,7 @@ Result<void> set_lidar_mount_keys(const std::string& path, const std::string& li
                                   double mount_y_m, double mount_yaw_deg, std::string* diff_out) {
   if (diff_out != nullptr) diff_out->clear();
   if (!std::isfinite(mount_y_m) || !std::isfinite(mount_yaw_deg) || !valid_name(lidar)) {
-    return Error{ErrorCode::kInvalidArgument, 0, kEditBadArgument};
+    return invalid_argument(kEditBadArgument);
   }
   // Edit the file a symbolic link points to, not replace the link with a copy.
   char resolved[PATH_MAX];

@@ -3,6 +3,8 @@
 #include <array>
 #include <cmath>
 
+#include "geometry/pose2.hpp"
+
 namespace forklift::app {
 
 const char* to_string(LoopPhase phase) {
@@ -349,7 +351,7 @@ void ControlLoop::step(double now_s, std::uint64_t cycle, bool late) {
     if (autonomy_.mount_calibrated()) {
       log_.post(now_s, core::LogLevel::kInfo,
                 "tine LIDAR calibrated: mount yaw {} deg, lateral {} m (applied)",
-                autonomy_.tine_mount().yaw_rad * 180.0 / M_PI, autonomy_.tine_mount().y_m);
+                autonomy_.tine_mount().yaw_rad * geometry::kRadToDeg, autonomy_.tine_mount().y_m);
     }
     if (lidars_ != nullptr) lidars_->request(mission_out_.perception);
   }

@@ -13,6 +13,7 @@
 #include <random>
 #include <vector>
 
+#include "geometry/pose2.hpp"
 #include "perception/face_bound.hpp"
 #include "perception/scan_file.hpp"
 #include "perception/target_rule.hpp"
@@ -26,8 +27,8 @@ namespace forklift::app {
 
 namespace {
 
+using geometry::kDegToRad;
 using nlohmann::json;
-constexpr double kDeg = std::numbers::pi / 180.0;
 
 double wrap(double a) {
   return std::remainder(a, 2.0 * std::numbers::pi);
@@ -187,7 +188,7 @@ json band_json(const Band& b) {
       {"detection_rate", static_cast<double>(b.detected) / b.trials},
       {"lateral_error_m", percentiles(b.lateral)},
       {"depth_error_m", percentiles(b.depth)},
-      {"yaw_error_deg", percentiles(b.yaw, 1.0 / kDeg)},
+      {"yaw_error_deg", percentiles(b.yaw, 1.0 / kDegToRad)},
       {"width_error_m", percentiles(b.width)},
       {"own_sigma",
        {{"lateral_within_1_96",
@@ -202,12 +203,12 @@ json band_json(const Band& b) {
         {"unbounded_trials", b.unbounded},
         {"all_columns_hit_rate", static_cast<double>(b.all_columns_hit) / b.trials},
         {"all_columns_clean_rate", static_cast<double>(b.all_columns_clean) / b.trials},
-        {"yaw_1_96_sigma_deg", percentiles(b.yaw_sigma, 1.96 / kDeg)},
-        {"yaw_p95_deg", mixture_p95(b.yaw_sigma) / kDeg},
+        {"yaw_1_96_sigma_deg", percentiles(b.yaw_sigma, 1.96 / kDegToRad)},
+        {"yaw_p95_deg", mixture_p95(b.yaw_sigma) / kDegToRad},
         {"lateral_sigma_m", percentiles(b.lateral_sigma)},
         {"lateral_p95_m", mixture_p95(b.lateral_sigma)},
-        {"yaw_clean_1_96_sigma_deg", percentiles(b.yaw_sigma_clean, 1.96 / kDeg)},
-        {"yaw_clean_p95_deg", mixture_p95(b.yaw_sigma_clean) / kDeg},
+        {"yaw_clean_1_96_sigma_deg", percentiles(b.yaw_sigma_clean, 1.96 / kDegToRad)},
+        {"yaw_clean_p95_deg", mixture_p95(b.yaw_sigma_clean) / kDegToRad},
         {"depth_1_96_sigma_m", percentiles(b.depth_sigma, 1.96)}}}};
 }
 
@@ -276,7 +277,7 @@ json evaluate(const sim::Scenario& base, const PerceptionEvalOptions& o,
     // Truck placement override (the pallet on its bed moves with it).
     if (s.truck && o.truck_range_m) {
       const double r = uniform((*o.truck_range_m)[0], (*o.truck_range_m)[1]);
-      const double yaw = s.start.yaw_rad + uniform(-o.truck_yaw_deg, o.truck_yaw_deg) * kDeg;
+      const double yaw = s.start.yaw_rad + uniform(-o.truck_yaw_deg, o.truck_yaw_deg) * kDegToRad;
       const double dx = s.truck->x_m - (s.pallet ? s.pallet->x_m : 0.0);
       s.truck->x_m = s.start.x_m + r * std::cos(s.start.yaw_rad);
       s.truck->y_m = s.start.y_m + r * std::sin(s.start.yaw_rad);
@@ -299,11 +300,11 @@ json evaluate(const sim::Scenario& base, const PerceptionEvalOptions& o,
       if (o.range_m && !on_truck) {
         const double r = uniform((*o.range_m)[0], (*o.range_m)[1]);
         const double b =
-            heading_of(tine_pose) + uniform(-spread.bearing_deg, spread.bearing_deg) * kDeg;
+            heading_of(tine_pose) + uniform(-spread.bearing_deg, spread.bearing_deg) * kDegToRad;
         const Eigen::Vector3d origin = tine_pose.translation();
         s.pallet->x_m = origin.x() + r * std::cos(b);
         s.pallet->y_m = origin.y() + r * std::sin(b);
-        s.pallet->yaw_rad = b + uniform(-spread.yaw_deg, spread.yaw_deg) * kDeg;
+        s.pallet->yaw_rad = b + uniform(-spread.yaw_deg, spread.yaw_deg) * kDegToRad;
       }
     }
     if (condition) sim::apply_to_scenario(*condition, condition_rng, s);
@@ -549,13 +550,13 @@ json evaluate(const sim::Scenario& base, const PerceptionEvalOptions& o,
                        {"detected", truck_detected},
                        {"height_error_m", percentiles(t_height)},
                        {"distance_error_m", percentiles(t_dist)},
-                       {"heading_error_deg", percentiles(t_yaw, 1.0 / kDeg)},
+                       {"heading_error_deg", percentiles(t_yaw, 1.0 / kDegToRad)},
                        {"far",
                         {{"trials", truck_far_trials},
                          {"detected", truck_far_detected},
                          {"height_error_m", percentiles(t_height_far)},
                          {"distance_error_m", percentiles(t_dist_far)},
-                         {"heading_error_deg", percentiles(t_yaw_far, 1.0 / kDeg)}}},
+                         {"heading_error_deg", percentiles(t_yaw_far, 1.0 / kDegToRad)}}},
                        {"misses", truck_misses},
                        {"detector_us", percentiles(t_us)}};
   }

@@ -3,6 +3,8 @@
 #include <Eigen/Cholesky>
 #include <cmath>
 
+#include "estimation/squared.hpp"
+
 namespace forklift::estimation {
 
 namespace {
@@ -20,20 +22,17 @@ Eigen::Matrix2d rotated(double yaw, double var_depth, double var_lateral) {
   return r * Eigen::Vector2d(var_depth, var_lateral).asDiagonal() * r.transpose();
 }
 
-double sq(double v) {
-  return v * v;
-}
-
 }  // namespace
 
 PalletMatrix PalletFilter::measurement_covariance(const PalletMeasurement& m) const {
   const PalletFilterConfig& c = config_;
   const double r = std::max(m.range_m, 0.0);
   PalletMatrix cov = PalletMatrix::Zero();
-  cov.topLeftCorner<2, 2>() = rotated(m.face.yaw_rad, sq(c.sigma_depth_m + c.sigma_depth_per_m * r),
-                                      sq(c.sigma_lateral_m + c.sigma_lateral_per_m * r));
-  cov(2, 2) = sq(c.sigma_yaw_rad + c.sigma_yaw_per_m * r);
-  cov(3, 3) = cov(4, 4) = sq(c.sigma_slot_m + c.sigma_slot_per_m * r);
+  cov.topLeftCorner<2, 2>() =
+      rotated(m.face.yaw_rad, squared(c.sigma_depth_m + c.sigma_depth_per_m * r),
+              squared(c.sigma_lateral_m + c.sigma_lateral_per_m * r));
+  cov(2, 2) = squared(c.sigma_yaw_rad + c.sigma_yaw_per_m * r);
+  cov(3, 3) = cov(4, 4) = squared(c.sigma_slot_m + c.sigma_slot_per_m * r);
   return cov;
 }
 
@@ -53,9 +52,10 @@ void PalletFilter::predict(const geometry::Pose2& before, const geometry::Pose2&
   const double yaw = after.yaw_rad;
   // The truck's own pose error over this step, in the site frame: slip along and across its
   // heading, and a heading error.
-  const Eigen::Matrix2d q_pos = rotated(yaw, sq(config_.drift_along_per_m) * ds,
-                                        sq(config_.drift_across_per_m) * ds);
-  const double q_yaw = sq(config_.drift_yaw_per_m) * ds + sq(config_.drift_yaw_per_s) * std::max(dt_s, 0.0);
+  const Eigen::Matrix2d q_pos = rotated(yaw, squared(config_.drift_along_per_m) * ds,
+                                        squared(config_.drift_across_per_m) * ds);
+  const double q_yaw = squared(config_.drift_yaw_per_m) * ds +
+                       squared(config_.drift_yaw_per_s) * std::max(dt_s, 0.0);
   // Seen from the truck, its error is the world's error: translating the truck shifts the pallet
   // estimate the same way; turning it rotates the pallet about the truck (lever arm = distance).
   const double rx = x_(0) - after.x_m, ry = x_(1) - after.y_m;

@@ -5,15 +5,9 @@
 #include <algorithm>
 #include <cmath>
 
+#include "estimation/squared.hpp"
+
 namespace forklift::estimation {
-
-namespace {
-
-double squared(double v) {
-  return v * v;
-}
-
-}  // namespace
 
 void EdgeTrace::add(const geometry::Point2& p, double min_spacing_m) {
   if (count > 0) {

@@ -17,10 +17,9 @@ HoughEstimator::HoughEstimator(HoughConfig config)
 Result<HoughFace> HoughEstimator::estimate(std::span<const Vec2> points, double theta_min,
                                            double theta_max, double r_min, double r_max,
                                            double spacing_m) {
-  const auto invalid = [](const char* what) { return Error{ErrorCode::kInvalidArgument, 0, what}; };
-  if (points.empty()) return invalid(kEmptySet);
-  if (points.size() > along_.size()) return invalid(kCapacity);
-  if (!(theta_max > theta_min) || !(r_max > r_min)) return invalid(kBadSweep);
+  if (points.empty()) return invalid_argument(kEmptySet);
+  if (points.size() > along_.size()) return invalid_argument(kCapacity);
+  if (!(theta_max > theta_min) || !(r_max > r_min)) return invalid_argument(kBadSweep);
   const auto n_theta = std::min<std::size_t>(
       kMaxThetaBins,
       static_cast<std::size_t>((theta_max - theta_min) / config_.theta_step_rad) + 1);
@@ -56,7 +55,7 @@ Result<HoughFace> HoughEstimator::estimate(std::span<const Vec2> points, double 
       }
     }
   }
-  if (best < 2) return invalid(kNoHoughLine);
+  if (best < 2) return invalid_argument(kNoHoughLine);
 
   HoughFace face;
   face.normal = normals_[best_t];
@@ -71,7 +70,7 @@ Result<HoughFace> HoughEstimator::estimate(std::span<const Vec2> points, double 
     }
   }
   face.inliers = k;
-  if (k < config_.expected_segments) return invalid(kTooFewSegments);
+  if (k < config_.expected_segments) return invalid_argument(kTooFewSegments);
   std::sort(along_.begin(), along_.begin() + static_cast<std::ptrdiff_t>(k));
 
   // Scan along the line: gaps up to max_gap are closed, wider ones start a new segment.
@@ -109,7 +108,7 @@ Result<HoughFace> HoughEstimator::estimate(std::span<const Vec2> points, double 
     --kept;
   }
   if (kept < config_.expected_segments || kept > face.seg_lo.size())
-    return invalid(kTooFewSegments);
+    return invalid_argument(kTooFewSegments);
   face.segments = kept;
   for (std::size_t s = 0; s < kept; ++s) face.seg_lo[s] = lo[s], face.seg_hi[s] = hi[s];
   // The extreme end points are the inliers at the two ends.

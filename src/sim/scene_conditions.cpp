@@ -5,11 +5,13 @@
 #include <cmath>
 #include <numbers>
 
+#include "geometry/pose2.hpp"
+
 namespace forklift::sim {
 
 namespace {
 
-constexpr double kDeg = std::numbers::pi / 180.0;
+using geometry::kDegToRad;
 
 constexpr std::array<SceneConditionInfo, 21> kConditions{{
     {SceneCondition::kNominal, "nominal", "the scenario as drawn", false},
@@ -157,7 +159,7 @@ std::vector<Eigen::Vector2d> neighbours(std::mt19937_64& rng, const SceneObject&
     const Eigen::Vector2d at = site_of(pallet, ahead, side * (size.width_m + gap));
     n.x_m = at.x();
     n.y_m = at.y();
-    n.yaw_rad = spec.yaw_rad + uniform(rng, -3.0, 3.0) * kDeg;
+    n.yaw_rad = spec.yaw_rad + uniform(rng, -3.0, 3.0) * kDegToRad;
     n.load_height_m = coin(rng) ? uniform(rng, 0.3, 1.5) : 0.0;
     SceneObject o = make_pallet(n, pallet.position.z() - spec.support_offset_m);
     o.name = "neighbour pallet";

@@ -413,6 +413,11 @@ void SimHokuyo::append_scan_data(const hokuyo::Scan& scan, bool intensity, bool 
   const auto dmin = static_cast<std::uint32_t>(std::lround(g.dmin_m * 1000.0));
   const auto dmax = static_cast<std::uint32_t>(std::lround(g.dmax_m * 1000.0));
   const std::uint32_t limit = chars == 2 ? 4095u : dmax;
+  // A range as the sensor reports it: millimetres, held to what the format and the sensor allow.
+  const auto to_mm = [&](float r) {
+    return static_cast<std::uint32_t>(std::clamp<long>(
+        std::lround(r * 1000.0f), static_cast<long>(dmin), static_cast<long>(limit)));
+  };
   for (std::uint32_t first = start; first <= end; first += cluster) {
     const std::uint32_t last = std::min<std::uint32_t>(end, first + cluster - 1u);
     // A cluster reports its nearest valid step, or the first step's error code.
@@ -423,9 +428,7 @@ void SimHokuyo::append_scan_data(const hokuyo::Scan& scan, bool intensity, bool 
     for (std::uint32_t step = first; step <= last; ++step) {
       const std::size_t i = step - scan.first_step;
       if (i >= scan.count || !scan.valid(i)) continue;
-      const auto mm = static_cast<std::uint32_t>(
-          std::clamp<long>(std::lround(scan.ranges_m[i] * 1000.0f), static_cast<long>(dmin),
-                           static_cast<long>(limit)));
+      const std::uint32_t mm = to_mm(scan.ranges_m[i]);
       if (!found || mm < value) {
         value = mm;
         level = scan.intensities[i];
@@ -449,11 +452,7 @@ void SimHokuyo::append_scan_data(const hokuyo::Scan& scan, bool intensity, bool 
       const float r = scan.extra_echoes_m[chosen][e];
       if (!std::isfinite(r)) break;
       encoded.push_back('&');
-      scip::append_encoded(
-          encoded,
-          static_cast<std::uint32_t>(std::clamp<long>(
-              std::lround(r * 1000.0f), static_cast<long>(dmin), static_cast<long>(limit))),
-          chars);
+      scip::append_encoded(encoded, to_mm(r), chars);
       if (intensity) scip::append_encoded(encoded, 0, 3);
     }
   }

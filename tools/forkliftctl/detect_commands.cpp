@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "forkliftctl/commands.hpp"
+#include "geometry/pose2.hpp"
 #include "perception/pallet_detector.hpp"
 #include "perception/scan_file.hpp"
 #include "perception/target_rule.hpp"
@@ -26,7 +27,7 @@ using nlohmann::json;
 namespace fp = forklift::perception;
 
 double rad_to_deg(double r) {
-  return r * 180.0 / std::numbers::pi;
+  return r * forklift::geometry::kRadToDeg;
 }
 
 // "X,Y,R" -> Voi; nullopt if malformed.

@@ -28,7 +28,7 @@ Result<void> for_each_url_option(std::string_view query, Option&& option) {
     query = amp == std::string_view::npos ? std::string_view() : query.substr(amp + 1);
     const std::size_t eq = item.find('=');
     if (eq == std::string_view::npos || eq == 0) {
-      return Error{ErrorCode::kInvalidArgument, 0, kMalformedQueryText};
+      return invalid_argument(kMalformedQueryText);
     }
     if (auto r = option(item.substr(0, eq), item.substr(eq + 1)); !r.ok()) return r;
   }
