@@ -91,7 +91,10 @@ void init_logging(const std::string& level) {
 }
 
 void shutdown_logging() {
-  if (auto logger = spdlog::default_logger()) logger->flush();
+  // Through the raw pointer: a shared_ptr copy released here could drop the logger's count while
+  // the async worker (inside the uninstrumented libspdlog) frees it, which ThreadSanitizer saw
+  // as a race in DaemonProcess.TalksToSystemd.
+  if (spdlog::logger* logger = spdlog::default_logger_raw()) logger->flush();
   spdlog::shutdown();
 }
 
