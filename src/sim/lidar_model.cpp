@@ -75,9 +75,10 @@ void LidarModel::cast_all(const Eigen::Isometry3d& pose, hokuyo::Scan& out, floa
   out.echoes = 1;
   const Eigen::Matrix3d r = pose.linear();
   const Eigen::Vector3d origin = pose.translation();
-  // The whole scan at one instant from one origin: a fan (the objects' poses read once, and
-  // objects the beam passes far from skipped with a sphere test).
-  const RayCaster::Fan fan(caster_, origin);
+  // The whole scan at one instant from one origin: a fan (the objects' poses read once, objects
+  // the beam passes far from skipped with a sphere test). The beams lie in the sensor's x-y plane,
+  // so the fan is planar and tests only the parts the scan plane cuts.
+  const RayCaster::Fan fan(caster_, origin, r.col(2));
   for (std::uint16_t i = 0; i < n; ++i) {
     const Ray ray{origin, r * beams_[i]};
     const Hit hit = fan.cast(ray.direction, noise_.max_range_m);

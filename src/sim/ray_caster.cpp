@@ -102,6 +102,22 @@ RayCaster::ObjectPose RayCaster::object_pose(std::size_t i) const {
           pose[3].load(std::memory_order_relaxed), pose[4].load(std::memory_order_relaxed)};
 }
 
+void RayCaster::cast_part(const Object& o, std::uint32_t p, const Eigen::Vector3d& lo,
+                          const Eigen::Vector3d& inv, const Eigen::Vector3d& ld, double cos_yaw,
+                          double sin_yaw, double& t_best, Hit& best) const {
+  int axis = 0;
+  const double t = ray_box_entry_inv(lo, inv, parts_[p].box, t_best, axis);
+  if (t < 0.0 || t > t_best) return;
+  t_best = t;
+  best.distance_m = t;
+  best.object = o.scene_index;
+  best.part = static_cast<int>(p - o.first_part);
+  best.reflectivity = parts_[p].reflectivity;
+  Eigen::Vector3d n = Eigen::Vector3d::Zero();
+  n[axis] = ld[axis] > 0.0 ? -1.0 : 1.0;
+  best.normal = from_object_frame(n, cos_yaw, sin_yaw);
+}
+
 void RayCaster::cast_object(std::size_t i, const Eigen::Vector3d& lo, const Eigen::Vector3d& ld,
                             double cos_yaw, double sin_yaw, double& t_best, Hit& best) const {
   const Object& o = objects_[i];
@@ -109,16 +125,22 @@ void RayCaster::cast_object(std::size_t i, const Eigen::Vector3d& lo, const Eige
   int axis = 0;
   if (ray_box_entry_inv(lo, inv, o.bounds, t_best, axis) < 0.0) return;
   for (std::uint32_t p = o.first_part; p < o.first_part + o.part_count; ++p) {
-    const double t = ray_box_entry_inv(lo, inv, parts_[p].box, t_best, axis);
-    if (t < 0.0 || t > t_best) continue;
-    t_best = t;
-    best.distance_m = t;
-    best.object = o.scene_index;
-    best.part = static_cast<int>(p - o.first_part);
-    best.reflectivity = parts_[p].reflectivity;
-    Eigen::Vector3d n = Eigen::Vector3d::Zero();
-    n[axis] = ld[axis] > 0.0 ? -1.0 : 1.0;
-    best.normal = from_object_frame(n, cos_yaw, sin_yaw);
+    cast_part(o, p, lo, inv, ld, cos_yaw, sin_yaw, t_best, best);
+  }
+}
+
+void RayCaster::cast_listed_parts(std::size_t i, const Eigen::Vector3d& lo,
+                                  const Eigen::Vector3d& ld, double cos_yaw, double sin_yaw,
+                                  const std::uint16_t* parts, std::size_t count, double& t_best,
+                                  Hit& best) const {
+  const Object& o = objects_[i];
+  const Eigen::Vector3d inv(1.0 / ld.x(), 1.0 / ld.y(), 1.0 / ld.z());
+  int axis = 0;
+  if (ray_box_entry_inv(lo, inv, o.bounds, t_best, axis) < 0.0) return;
+  // In increasing part order, as cast_object() tests them: a tie in distance goes to the same
+  // part either way.
+  for (std::size_t k = 0; k < count; ++k) {
+    cast_part(o, parts[k], lo, inv, ld, cos_yaw, sin_yaw, t_best, best);
   }
 }
 
@@ -160,6 +182,43 @@ RayCaster::Fan::Fan(const RayCaster& caster, const Eigen::Vector3d& origin)
   }
 }
 
+RayCaster::Fan::Fan(const RayCaster& caster, const Eigen::Vector3d& origin,
+                    const Eigen::Vector3d& plane_normal)
+    : Fan(caster, origin) {
+  if (!fallback_) list_parts_in_plane(plane_normal);
+}
+
+void RayCaster::Fan::list_parts_in_plane(const Eigen::Vector3d& plane_normal) {
+  if (caster_.parts_.size() > kMaxListedParts) return;
+  std::uint16_t listed = 0;
+  for (std::size_t i = 0; i < caster_.objects_.size(); ++i) {
+    const Object& o = caster_.objects_[i];
+    Entry& e = entries_[i];
+    e.first_listed = listed;
+    // The plane in the object's frame: its normal turned by -yaw, through the local origin.
+    const Eigen::Vector3d n = to_object_frame(plane_normal, e.cos_yaw, e.sin_yaw);
+    for (std::uint32_t p = o.first_part; p < o.first_part + o.part_count; ++p) {
+      const Aabb& b = caster_.parts_[p].box;
+      const Eigen::Vector3d centre = 0.5 * (b.min + b.max);
+      const Eigen::Vector3d half = 0.5 * (b.max - b.min);
+      // The box's extent along the normal, against the centre's distance from the plane. The
+      // margin covers a direction up to 1e-9 out of the plane at 30 m (3e-8 m) and rounding.
+      const double distance = std::abs(n.dot(centre - e.local_origin));
+      const double reach = half.cwiseProduct(n.cwiseAbs()).sum();
+      if (distance <= reach + 1e-6) part_list_[listed++] = static_cast<std::uint16_t>(p);
+    }
+    e.listed_count = static_cast<std::uint16_t>(listed - e.first_listed);
+  }
+  planar_ = true;
+}
+
+std::size_t RayCaster::Fan::listed_parts() const {
+  if (!planar_) return caster_.parts_.size();
+  std::size_t n = 0;
+  for (std::size_t i = 0; i < caster_.objects_.size(); ++i) n += entries_[i].listed_count;
+  return n;
+}
+
 Hit RayCaster::Fan::cast(const Eigen::Vector3d& direction, double max_range_m) const {
   if (fallback_) return caster_.cast(Ray{origin_, direction}, max_range_m);
   Hit best;
@@ -167,6 +226,7 @@ Hit RayCaster::Fan::cast(const Eigen::Vector3d& direction, double max_range_m) c
   caster_.cast_ground(Ray{origin_, direction}, t_best, best);
   for (std::size_t i = 0; i < caster_.objects_.size(); ++i) {
     const Entry& e = entries_[i];
+    if (planar_ && e.listed_count == 0) continue;
     // The sphere's centre along the ray (direction is unit length): behind the origin by more
     // than the radius, or farther than the nearest hit so far by more than it, or the line
     // passing farther than the radius from the centre, and no box of the object can be hit.
@@ -174,7 +234,12 @@ Hit RayCaster::Fan::cast(const Eigen::Vector3d& direction, double max_range_m) c
     if (along < -e.radius || along - e.radius > t_best) continue;
     if (e.centre_dist2 - along * along > e.radius2) continue;
     const Eigen::Vector3d ld = to_object_frame(direction, e.cos_yaw, e.sin_yaw);
-    caster_.cast_object(i, e.local_origin, ld, e.cos_yaw, e.sin_yaw, t_best, best);
+    if (planar_) {
+      caster_.cast_listed_parts(i, e.local_origin, ld, e.cos_yaw, e.sin_yaw,
+                                &part_list_[e.first_listed], e.listed_count, t_best, best);
+    } else {
+      caster_.cast_object(i, e.local_origin, ld, e.cos_yaw, e.sin_yaw, t_best, best);
+    }
   }
   return best;
 }

@@ -3,7 +3,8 @@
 // object's own frame, behind a broad phase that tests the object's bounding box first, plus the
 // ground plane. cast() is allocation-free and const, so several sensors may share one caster.
 // RayCaster::Fan casts a LIDAR's scan (many rays from one origin) cheaper: each object is first
-// tested against its bounding sphere, which costs a dot product per ray.
+// tested against its bounding sphere, which costs a dot product per ray, and a fan whose rays lie
+// in one plane (a scan plane) tests only the parts that plane meets.
 #include <Eigen/Core>
 #include <array>
 #include <atomic>
@@ -69,7 +70,16 @@ class RayCaster {
   class Fan {
    public:
     Fan(const RayCaster& caster, const Eigen::Vector3d& origin);
+    // A planar fan: every direction cast lies in the plane through `origin` with unit normal
+    // `plane_normal` (a LIDAR's scan plane; directions within 1e-9 of it). A ray in the plane can
+    // only meet a box the plane cuts, so the parts the plane passes (by more than 1 um) are
+    // dropped once per fan: a horizontal plane at slot height cuts a pallet's blocks and none of
+    // its boards. The result is still exactly cast()'s.
+    Fan(const RayCaster& caster, const Eigen::Vector3d& origin,
+        const Eigen::Vector3d& plane_normal);
     [[nodiscard]] Hit cast(const Eigen::Vector3d& direction, double max_range_m) const;
+    // The parts a ray of this fan is tested against (every part, unless the fan is planar).
+    [[nodiscard]] std::size_t listed_parts() const;
 
    private:
     struct Entry {
@@ -78,14 +88,21 @@ class RayCaster {
       Eigen::Vector3d to_centre;  // bounding sphere centre less the origin, site frame
       double centre_dist2;        // |to_centre|^2
       double radius, radius2;     // the sphere's radius with the margin, and its square
+      // A planar fan's parts of this object: part_list_[first_listed .. + listed_count).
+      std::uint16_t first_listed = 0, listed_count = 0;
     };
     // Scenes have a pallet, a truck and a few clutter boxes; a scene with more objects than this
     // casts each ray with RayCaster::cast (the same result, without the sphere test).
     static constexpr std::size_t kMaxObjects = 32;
+    // A planar fan over a scene with more parts than this tests every part (the same result).
+    static constexpr std::size_t kMaxListedParts = 512;
+    void list_parts_in_plane(const Eigen::Vector3d& plane_normal);
     const RayCaster& caster_;
     Eigen::Vector3d origin_;
     bool fallback_ = false;
+    bool planar_ = false;
     std::array<Entry, kMaxObjects> entries_;
+    std::array<std::uint16_t, kMaxListedParts> part_list_{};
   };
 
  private:
@@ -113,6 +130,15 @@ class RayCaster {
   // cos / sin of its yaw, to turn the normal back into the site frame).
   void cast_object(std::size_t i, const Eigen::Vector3d& lo, const Eigen::Vector3d& ld,
                    double cos_yaw, double sin_yaw, double& t_best, Hit& best) const;
+  // The same over the listed parts of object i only (global part indices).
+  void cast_listed_parts(std::size_t i, const Eigen::Vector3d& lo, const Eigen::Vector3d& ld,
+                         double cos_yaw, double sin_yaw, const std::uint16_t* parts,
+                         std::size_t count, double& t_best, Hit& best) const;
+  // Part p of object o, for a ray in o's frame with 1 / direction `inv`: lowers t_best and fills
+  // best when it is hit nearer.
+  void cast_part(const Object& o, std::uint32_t p, const Eigen::Vector3d& lo,
+                 const Eigen::Vector3d& inv, const Eigen::Vector3d& ld, double cos_yaw,
+                 double sin_yaw, double& t_best, Hit& best) const;
 
   std::vector<Object> objects_;
   std::unique_ptr<std::atomic<double>[]> poses_;

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 #include <random>
@@ -153,6 +154,96 @@ TEST(RayCaster, FanIsExactlyCast) {
     }
   }
   EXPECT_GT(hits, 1000);  // about a third of the rays end on a box
+}
+
+// A planar fan (a LIDAR's scan plane, tilted and turned at random) must also return exactly what
+// cast() returns, for rays in its plane aimed at part corners a little off (the rays that the
+// culling of parts could get wrong), and it must really drop parts: fewer part tests are not
+// observable, so the test checks the cull through a plane that cuts no part at all.
+TEST(RayCaster, PlanarFanIsExactlyCast) {
+  Scene scene;
+  PalletSpec spec;
+  spec.x_m = 3.0;
+  spec.y_m = 0.4;
+  spec.yaw_rad = 0.3;
+  scene.objects.push_back(make_pallet(spec, 0.0));
+  TruckSpec truck;
+  truck.x_m = 6.0;
+  truck.y_m = -1.0;
+  truck.yaw_rad = -0.2;
+  scene.objects.push_back(make_truck(truck));
+  const RayCaster caster(scene);
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> unit(-1.0, 1.0);
+  int hits = 0;
+  for (int f = 0; f < 60; ++f) {
+    const Eigen::Vector3d origin(unit(rng), unit(rng), 0.6 + 0.5 * unit(rng));
+    // Aim the plane's first axis at a random part corner, so its rays graze that part's edges.
+    const SceneObject& o = scene.objects[static_cast<std::size_t>(f) % 2];
+    const Part& p = o.parts[static_cast<std::size_t>(f * 7) % o.parts.size()];
+    const Eigen::Vector3d corner((f & 1) ? p.box.max.x() : p.box.min.x(),
+                                 (f & 2) ? p.box.max.y() : p.box.min.y(),
+                                 (f & 4) ? p.box.max.z() : p.box.min.z());
+    const double cy = std::cos(o.yaw_rad), sy = std::sin(o.yaw_rad);
+    const Eigen::Vector3d site = o.position +
+                                 Eigen::Vector3d(cy * corner.x() - sy * corner.y(),
+                                                 sy * corner.x() + cy * corner.y(), corner.z()) +
+                                 1e-7 * Eigen::Vector3d(unit(rng), unit(rng), unit(rng));
+    const Eigen::Vector3d u = (site - origin).normalized();
+    // Horizontal-ish for even fans (the tine LIDAR), steep for odd ones (the vertical LIDARs).
+    const Eigen::Vector3d seed_axis =
+        f % 2 == 0 ? Eigen::Vector3d::UnitZ() : Eigen::Vector3d(-u.y(), u.x(), 0.0);
+    const Eigen::Vector3d normal = (seed_axis - seed_axis.dot(u) * u).normalized();
+    const Eigen::Vector3d v = normal.cross(u);
+    const RayCaster::Fan fan(caster, origin, normal);
+    for (int i = 0; i < 1081; ++i) {
+      // Around the aimed corner in fine steps, the rest of the circle in coarse ones.
+      const double a = i < 200 ? 1e-4 * (i - 100) : 2.0 * std::numbers::pi * i / 1081.0;
+      const Eigen::Vector3d d = std::cos(a) * u + std::sin(a) * v;
+      const Hit want = caster.cast(Ray{origin, d}, 30.0);
+      const Hit got = fan.cast(d, 30.0);
+      ASSERT_EQ(want.object, got.object) << f << " " << i;
+      ASSERT_EQ(want.part, got.part) << f << " " << i;
+      ASSERT_EQ(want.distance_m, got.distance_m) << f << " " << i;
+      ASSERT_EQ(want.normal, got.normal) << f << " " << i;
+      ASSERT_EQ(want.reflectivity, got.reflectivity) << f << " " << i;
+      hits += want.object >= 0;
+    }
+  }
+  EXPECT_GT(hits, 5000);
+}
+
+// The cull itself does not show in the hits (that is the point), so the fan tells how many parts
+// it kept. A horizontal plane at slot height cuts a pallet's blocks only; one at the deck's height
+// its deck boards and the stringer boards or blocks that reach it; one above the pallet nothing.
+TEST(RayCaster, PlanarFanKeepsOnlyThePartsItsPlaneCuts) {
+  Scene scene;
+  PalletSpec spec;
+  spec.x_m = 2.0;
+  spec.yaw_rad = 0.2;
+  scene.objects.push_back(make_pallet(spec, 0.0));
+  const RayCaster caster(scene);
+  const std::vector<Part>& parts = scene.objects[0].parts;
+  const auto cut_at = [&](double z) {
+    return static_cast<std::size_t>(std::count_if(parts.begin(), parts.end(), [&](const Part& p) {
+      return p.box.min.z() <= z && z <= p.box.max.z();
+    }));
+  };
+  const Eigen::Vector3d up = Eigen::Vector3d::UnitZ();
+  const double slot = 0.07;
+  const double deck = scene.objects[0].bounds.max.z() - 0.005;
+  ASSERT_GT(cut_at(slot), 0u);
+  ASSERT_LT(cut_at(slot), parts.size());
+  for (const Part& p : parts) {
+    if (p.box.min.z() <= slot && slot <= p.box.max.z()) {
+      EXPECT_EQ(p.kind, PartKind::kBlock);
+    }
+  }
+  EXPECT_EQ(RayCaster::Fan(caster, Eigen::Vector3d(0, 0, slot), up).listed_parts(), cut_at(slot));
+  EXPECT_EQ(RayCaster::Fan(caster, Eigen::Vector3d(0, 0, deck), up).listed_parts(), cut_at(deck));
+  EXPECT_EQ(RayCaster::Fan(caster, Eigen::Vector3d(0, 0, 0.5), up).listed_parts(), 0u);
+  // A fan that is not planar tests every part.
+  EXPECT_EQ(RayCaster::Fan(caster, Eigen::Vector3d(0, 0, slot)).listed_parts(), parts.size());
 }
 
 }  // namespace
