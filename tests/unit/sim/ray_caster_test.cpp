@@ -158,8 +158,7 @@ TEST(RayCaster, FanIsExactlyCast) {
 
 // A planar fan (a LIDAR's scan plane, tilted and turned at random) must also return exactly what
 // cast() returns, for rays in its plane aimed at part corners a little off (the rays that the
-// culling of parts could get wrong), and it must really drop parts: fewer part tests are not
-// observable, so the test checks the cull through a plane that cuts no part at all.
+// culling of parts could get wrong), from outside the objects and from inside a pallet's opening.
 TEST(RayCaster, PlanarFanIsExactlyCast) {
   Scene scene;
   PalletSpec spec;
@@ -176,8 +175,16 @@ TEST(RayCaster, PlanarFanIsExactlyCast) {
   std::mt19937_64 rng(11);
   std::uniform_real_distribution<double> unit(-1.0, 1.0);
   int hits = 0;
-  for (int f = 0; f < 60; ++f) {
-    const Eigen::Vector3d origin(unit(rng), unit(rng), 0.6 + 0.5 * unit(rng));
+  const SceneObject& pallet = scene.objects[0];
+  for (int f = 0; f < 90; ++f) {
+    Eigen::Vector3d origin(unit(rng), unit(rng), 0.6 + 0.5 * unit(rng));
+    if (f % 3 == 2) {
+      // Inside the pallet's middle opening, under its deck: the boards' shadows hold the origin.
+      const double c = std::cos(pallet.yaw_rad), s = std::sin(pallet.yaw_rad);
+      const Eigen::Vector3d local(0.6 + 0.1 * unit(rng), 0.1 * unit(rng), 0.07);
+      origin = pallet.position + Eigen::Vector3d(c * local.x() - s * local.y(),
+                                                 s * local.x() + c * local.y(), local.z());
+    }
     // Aim the plane's first axis at a random part corner, so its rays graze that part's edges.
     const SceneObject& o = scene.objects[static_cast<std::size_t>(f) % 2];
     const Part& p = o.parts[static_cast<std::size_t>(f * 7) % o.parts.size()];
