@@ -47,6 +47,15 @@ bool overlaps(const Obb& b, const Aabb& box) {
   return obb_overlaps_aabb(b.centre, b.rotation, b.half, box);
 }
 
+// Whether b can touch any part of an object whose parts `bounds` holds: the broad phase before the
+// parts, checked at every physics step. 1 nm wider than the union of the parts, so that a part
+// that b overlaps to within rounding never fails it.
+bool may_touch(const Obb& b, const Aabb& bounds) {
+  constexpr double kMarginM = 1e-9;
+  const Eigen::Vector3d margin = Eigen::Vector3d::Constant(kMarginM);
+  return overlaps(b, Aabb{bounds.min - margin, bounds.max + margin});
+}
+
 }  // namespace
 
 bool obb_overlaps_aabb(const Eigen::Vector3d& centre, const Eigen::Matrix3d& rotation,
@@ -205,6 +214,7 @@ void PalletWorld::check_resting(const ForkliftState& truck, double time_s) {
                     Eigen::Vector3d(tines_.length_m, side * tines_.spread_m + 0.5 * tines_.width_m,
                                     0.0)};
     const Obb b = to_frame(pallet_carriage, tine);
+    if (!may_touch(b, p.bounds)) continue;
     const double tine_top = b.centre.z() + b.rotation.row(2).cwiseAbs().dot(b.half);
     for (const Part& part : p.parts) {
       if (!overlaps(b, part.box)) continue;
@@ -222,12 +232,15 @@ void PalletWorld::check_resting(const ForkliftState& truck, double time_s) {
   // The carriage and the body against the pallet and its load.
   const Obb carriage = to_frame(pallet_carriage, kCarriageBox);
   const Obb body = to_frame(pallet_site * site_vehicle, kBodyBox);
+  const bool carriage_near = may_touch(carriage, p.bounds);
+  const bool body_near = may_touch(body, p.bounds);
   for (const Part& part : p.parts) {
-    if (overlaps(carriage, part.box)) {
+    if (!carriage_near && !body_near) break;
+    if (carriage_near && overlaps(carriage, part.box)) {
       touch(time_s, "carriage", to_string(part.kind));
       pushed = true;
     }
-    if (overlaps(body, part.box)) {
+    if (body_near && overlaps(body, part.box)) {
       touch(time_s, "truck body", to_string(part.kind));
       pushed = true;
     }
@@ -265,6 +278,7 @@ void PalletWorld::check_truck(const Eigen::Isometry3d& site_carriage,
   }
   static constexpr std::array<const char*, 4> kWhat{"carriage", "truck body", "tine", "tine"};
   for (std::size_t i = 0; i < boxes.size(); ++i) {
+    if (!may_touch(boxes[i], t.bounds)) continue;
     for (const Part& part : t.parts) {
       if (overlaps(boxes[i], part.box)) {
         ++truck_contact_steps_;
