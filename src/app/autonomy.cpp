@@ -34,6 +34,10 @@ void Autonomy::place_detections(std::span<const perception::PerceptionEvent> eve
   pallet_obs_count_ = 0;
   bed_obs_count_ = 0;
   for (const perception::PerceptionEvent& ev : events) {
+    if (ev.pallet_tried && !ev.pallet.detected) {
+      ++pallet_misses_;
+      last_pallet_miss_ = ev.pallet;
+    }
     if (ev.pallet_tried && ev.pallet.detected && pallet_obs_count_ < kMaxObservations) {
       const auto at = history_.at(ev.pallet_capture_s);
       if (!at) {

@@ -59,6 +59,12 @@ class Autonomy {
   [[nodiscard]] bool mount_calibrated() const { return mount_calibrated_; }
   [[nodiscard]] std::uint64_t pallet_detections() const { return pallet_detections_; }
   [[nodiscard]] std::uint64_t bed_detections() const { return bed_detections_; }
+  // Scans the pallet detector was asked about and found nothing in, and the newest one's result
+  // (its reason, features and rejection; reason "" before the first).
+  [[nodiscard]] std::uint64_t pallet_misses() const { return pallet_misses_; }
+  [[nodiscard]] const perception::PalletDetection& last_pallet_miss() const {
+    return last_pallet_miss_;
+  }
   [[nodiscard]] std::uint64_t unplaced() const { return unplaced_; }
 
  private:
@@ -78,6 +84,8 @@ class Autonomy {
   std::size_t bed_obs_count_ = 0;
   std::uint64_t pallet_detections_ = 0;
   std::uint64_t bed_detections_ = 0;
+  std::uint64_t pallet_misses_ = 0;
+  perception::PalletDetection last_pallet_miss_{};
   std::uint64_t unplaced_ = 0;
   double last_wheel_rx_s_ = 0.0;
   // The newest feedback observe() took, for the mission's inputs.

@@ -130,6 +130,19 @@ nlohmann::json trace_line(double t, const sim::ForkliftState& truth, const LoopS
       {"sent", {s.sent.drive.speed_mps, s.sent.steering.angle_rad, s.sent.mast.lift_velocity_mps}},
       {"safety", safety::to_string(s.safety_state)},
       {"detections", {s.pallet_detections, s.bed_detections}},
+      {"pallet_misses", s.pallet_misses},
+      {"last_pallet_miss",
+       {{"reason", s.last_pallet_miss},
+        {"value", s.last_pallet_rejection.value},
+        {"min", s.last_pallet_rejection.min},
+        {"max", s.last_pallet_rejection.max},
+        {"face_width_m", s.last_pallet_miss_features.face_width},
+        {"slot_centres_m",
+         {s.last_pallet_miss_features.slot_center_left,
+          s.last_pallet_miss_features.slot_center_right}},
+        {"slot_widths_m",
+         {s.last_pallet_miss_features.slot_width_left,
+          s.last_pallet_miss_features.slot_width_right}}}},
       {"pallet_updates", {m.pallet_accepted, m.pallet_rejected, m.pallet_reinitialised}}};
   if (scenario.truck) {
     line["bed_truth_in_odometry"] = bed_truth_in_odometry(

@@ -451,6 +451,10 @@ void ControlLoop::step(double now_s, std::uint64_t cycle, bool late) {
   s.mission_active = mission_out_.active;
   s.pallet_detections = autonomy_.pallet_detections();
   s.bed_detections = autonomy_.bed_detections();
+  s.pallet_misses = autonomy_.pallet_misses();
+  s.last_pallet_miss = autonomy_.last_pallet_miss().reason;
+  s.last_pallet_rejection = autonomy_.last_pallet_miss().classification.rejection;
+  s.last_pallet_miss_features = autonomy_.last_pallet_miss().features;
   s.unplaced_detections = autonomy_.unplaced();
   s.tine_mount = autonomy_.tine_mount();
   s.setpoint = setpoint;

@@ -119,6 +119,12 @@ struct LoopStatus {
   bool mission_active = false;
   std::uint64_t pallet_detections = 0;  // single-scan detections placed in the site frame
   std::uint64_t bed_detections = 0;
+  // Tine scans searched without a detection, and the newest one's reason, face width and slots
+  // (the classifier's rejection, when it got that far): what a campaign trace shows.
+  std::uint64_t pallet_misses = 0;
+  const char* last_pallet_miss = "";
+  perception::Rejection last_pallet_rejection{};
+  perception::PalletFeatures last_pallet_miss_features{};
   std::uint64_t unplaced_detections = 0;  // no pose in the history for their capture time
   geometry::Mount tine_mount{};           // as the loop places detections now
   control::Setpoint setpoint{};
