@@ -347,6 +347,8 @@ MissionOutputs Mission::step(const MissionInputs& in) {
     approached_voi_ = false;
     rescanned_nearer_ = false;
     swept_low_ = false;
+    early_align_ = false;
+    early_aligned_ = false;
     pallet_support_m_.reset();
     path_owner_ = nullptr;
     steering_->reset(in.steer_rad);
@@ -694,11 +696,22 @@ void Mission::step_approach(const MissionInputs& in, MissionOutputs& out) {
       break;
     }
     case Phase::kLaw: {
+      const double d = tips_to_face(in.vehicle);
+      if (early_align_) {
+        stand(out);
+        if (in.standing) enter(State::kAlign, in.now_s, Phase::kWaitStill);
+        return;
+      }
       if (in.now_s - last_pallet_seen_s_ > c.pallet_lost_s) {
+        if (!early_aligned_ && d < c.early_align_within_m) {
+          early_align_ = true;
+          early_aligned_ = true;
+          stand(out);
+          return;
+        }
         fail("pallet lost", in.now_s);
         return;
       }
-      const double d = tips_to_face(in.vehicle);
       double v = c.approach_speed_mps;
       if (d < c.slow_down_from_m) {
         const double t = std::clamp(
@@ -764,6 +777,12 @@ void Mission::step_align(const MissionInputs& in, MissionOutputs& out) {
       // far scan's heights by range x angle (26 mm at 5 m for 0.3 deg).
       const perception::BatchResult r = batch_.evaluate();
       const double support = support_height();
+      // Sent here because the pallet was lost: without it in the sweep, nothing is left to trust.
+      if (!r.detected && early_align_) {
+        fail("pallet lost", in.now_s);
+        return;
+      }
+      early_align_ = false;
       if (r.detected) {
         slot_bottom_m_ = r.slot_bottom_m - support;
         slot_top_m_ = r.slot_top_m - support;

@@ -205,6 +205,12 @@ struct MissionConfig {
   double lower_timeout_s = 25.0;
   double plan_timeout_s = 2.0;
   double pallet_lost_s = 2.0;  // no accepted detection this long while approaching far out
+  // Lost with the tips this near the face: once per mission, stop and measure the slot band
+  // again (the alignment's sweep, early) instead of failing. The tine LIDAR's pitch error moves
+  // its scan plane at the face by range x angle as the truck closes in (0.9 deg over 4 m is
+  // 63 mm, more than half a slot), so the plane can leave the slots before the pre-insertion
+  // stop. 0: never.
+  double early_align_within_m = 3.0;
 
   std::array<PalletDepth, 4> depths{{{"epal-long", 0.8, 0.122},
                                      {"epal-short", 1.2, 0.100},
@@ -408,6 +414,8 @@ class Mission {
   bool approached_voi_ = false;    // drove nearer the VOI once already
   bool rescanned_nearer_ = false;  // the scan found nothing and was repeated nearer
   bool swept_low_ = false;         // ... or was repeated from the lowest bed
+  bool early_align_ = false;       // lost near the face: stopping to sweep the slot band again
+  bool early_aligned_ = false;     // that happened once already in this mission
   // The pick-up's support as the pallet's slot band tells it, when that contradicts the bed filter.
   std::optional<double> pallet_support_m_;
   double to_voi_stop_m_ = 5.0;

@@ -188,6 +188,10 @@ class Rig {
   perception::PalletDetection face = epal_long_face();
   double slot_low_m = 0.022;  // where the scan plane sees the slots (above the support)
   double slot_high_m = 0.100;
+  // A pitched tine LIDAR: nearer than band_rise_within_m (sensor to face), the carriage heights
+  // at which the plane is in the slots are band_rise_m higher.
+  double band_rise_m = 0.0;
+  double band_rise_within_m = 0.0;
   bool deliver_plans = true;
   bool drive_jammed = false;  // the truck does not move whatever it is told
   bool mast_jammed = false;   // neither does the mast
@@ -203,14 +207,16 @@ class Rig {
     const perception::PerceptionRequest& p = out_.perception;
     if (!pallet || !p.pallet) return false;
     const double plane = in.mast.height_m - mission_.config().scan_plane_below_tine_top_m;
-    if (plane < slot_low_m || plane > slot_high_m) return false;
+    const geometry::Point2 sensor = geometry::transform(in.vehicle, {1.10, 0.264});
+    const double range = std::hypot(pallet->x_m - sensor.x_m, pallet->y_m - sensor.y_m);
+    const double rise = range < band_rise_within_m ? band_rise_m : 0.0;
+    if (plane < slot_low_m + rise || plane > slot_high_m + rise) return false;
     if (std::hypot(pallet->x_m - p.voi_site.x_m, pallet->y_m - p.voi_site.y_m) > p.voi_radius_m) {
       return false;
     }
-    const geometry::Point2 sensor = geometry::transform(in.vehicle, {1.10, 0.264});
     o.capture_s = in.now_s;
     o.z_m = plane;
-    o.range_m = std::hypot(pallet->x_m - sensor.x_m, pallet->y_m - sensor.y_m);
+    o.range_m = range;
     o.site = face;
     o.site.x_m = pallet->x_m;
     o.site.y_m = pallet->y_m;
@@ -372,6 +378,62 @@ TEST(Mission, AFailedAlignmentManoeuvresBackOntoTheLineAndTriesAgain) {
   EXPECT_EQ(rig.status().failed_in, State::kAlign);
   EXPECT_EQ(std::string(rig.status().failure), "could not align");
   EXPECT_EQ(rig.status().align_attempts, 2);
+  expect_stands_with_tines_still(rig.out());
+}
+
+// The scan plane leaves the slots on the approach (a pitched tine LIDAR, 2.5 m from the face): the
+// mission stops, sweeps the slot band again from there (the alignment, early), sets the tines to
+// the band it finds and inserts. Without the early alignment the same run fails "pallet lost".
+TEST(Mission, APalletLostNearTheFaceIsSweptForAgainBeforeFailing) {
+  const auto run = [](double within_m, std::vector<State>& seen, double& tine_target_m) {
+    MissionConfig c;
+    c.early_align_within_m = within_m;
+    Rig rig(c);
+    rig.band_rise_m = 0.06;
+    rig.band_rise_within_m = 2.5;
+    EXPECT_TRUE(rig.mission().start(ground_pickup(), rig.now_s()));
+    EXPECT_TRUE(rig.run_until(
+        [&](const Rig& r) {
+          if (seen.empty() || seen.back() != r.state()) seen.push_back(r.state());
+          if (r.state() == State::kInsert) tine_target_m = r.status().tine_target_m;
+          return !r.mission().running();
+        },
+        120.0));
+    return rig.status();
+  };
+  std::vector<State> seen;
+  double target = 0.0;
+  const MissionStatus done = run(MissionConfig{}.early_align_within_m, seen, target);
+  ASSERT_EQ(done.state, State::kDone) << done.failure << " in " << to_string(done.failed_in);
+  const std::vector<State> expected{State::kScan, State::kApproach, State::kAlign, State::kInsert,
+                                    State::kLift, State::kBackOut,  State::kLower, State::kDone};
+  EXPECT_EQ(seen, expected);
+  // The tines at the middle of the risen band: plane 25 mm below the tine top, band 0.082-0.160.
+  const double plane_mid = 0.5 * (0.022 + 0.100) + 0.06;
+  EXPECT_NEAR(target - MissionConfig{}.scan_plane_below_tine_top_m, plane_mid, 0.01);
+
+  std::vector<State> seen_off;
+  const MissionStatus lost = run(0.0, seen_off, target);
+  EXPECT_EQ(lost.state, State::kFailed);
+  EXPECT_EQ(lost.failed_in, State::kApproach);
+  EXPECT_EQ(std::string(lost.failure), "pallet lost");
+}
+
+// Lost near the face, and the early sweep finds no pallet either: "pallet lost", standing, not an
+// insertion on the old estimate.
+TEST(Mission, AnEarlySweepThatFindsNoPalletFailsWithPalletLost) {
+  Rig rig;
+  ASSERT_TRUE(rig.mission().start(ground_pickup(), rig.now_s()));
+  ASSERT_TRUE(rig.run_until(
+      [](const Rig& r) {
+        return r.status().phase == Phase::kLaw && r.status().tips_to_face_m < 2.0;
+      },
+      120.0));
+  rig.pallet.reset();  // nothing in the scans from here on
+  ASSERT_TRUE(rig.run_to_end(60.0));
+  EXPECT_EQ(rig.state(), State::kFailed);
+  EXPECT_EQ(rig.status().failed_in, State::kAlign);
+  EXPECT_EQ(std::string(rig.status().failure), "pallet lost");
   expect_stands_with_tines_still(rig.out());
 }
 
