@@ -61,6 +61,8 @@ mission::MissionConfig mission_config(const Config& c, const ControlLoopParams& 
   m.tracker.max_speed_mps = std::min(m.tracker.max_speed_mps, m.approach_speed_mps);
   m.max_lift_mps = std::min(m.max_lift_mps, p.safety_limits.max_lift_mps);
   m.bed_prior.nominal_height_m = c.mission.nominal_bed_height_m;
+  m.vertical_left_y_m = p.mounts[kLeftLidar].y_m;
+  m.vertical_right_y_m = p.mounts[kRightLidar].y_m;
   // The tine LIDAR's plane below the tine top: where its mount says.
   m.scan_plane_below_tine_top_m = -p.mounts[kTineLidar].z_m;
   return m;

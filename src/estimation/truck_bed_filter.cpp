@@ -50,6 +50,49 @@ bool trace_yaw(const EdgeTrace& trace, double yaw_hint, double min_extent_m, dou
   return true;
 }
 
+double along_edge(double yaw, const geometry::Point2& p) {
+  return -std::sin(yaw) * p.x_m + std::cos(yaw) * p.y_m;
+}
+
+void note_inside(BedEnd& end, double yaw, double outward, const geometry::Point2& p,
+                 double tolerance_m) {
+  const double s = outward * along_edge(yaw, p);
+  if (!end.has_inside || s > outward * along_edge(yaw, end.inside)) {
+    end.inside = p;
+    end.has_inside = true;
+  }
+  if (end.has_beyond && s > outward * along_edge(yaw, end.beyond) + tolerance_m) {
+    end.has_beyond = false;
+  }
+}
+
+void note_beyond(BedEnd& end, double yaw, double outward, const geometry::Point2& p,
+                 double tolerance_m) {
+  const double s = outward * along_edge(yaw, p);
+  if (end.has_inside && s < outward * along_edge(yaw, end.inside) - tolerance_m) return;
+  if (!end.has_beyond || s < outward * along_edge(yaw, end.beyond)) {
+    end.beyond = p;
+    end.has_beyond = true;
+  }
+}
+
+std::optional<double> corner_along(const BedEnd& end, double yaw) {
+  if (!end.has_beyond) return std::nullopt;
+  return along_edge(yaw, end.beyond);
+}
+
+geometry::Point2 trace_mean(const EdgeTrace& trace) {
+  geometry::Point2 mean;
+  if (trace.count == 0) return mean;
+  for (std::size_t i = 0; i < trace.count; ++i) {
+    mean.x_m += trace.points[i].x_m;
+    mean.y_m += trace.points[i].y_m;
+  }
+  mean.x_m /= static_cast<double>(trace.count);
+  mean.y_m /= static_cast<double>(trace.count);
+  return mean;
+}
+
 void TruckBedFilter::initialise_from_voi(const geometry::Point2& voi, const geometry::Pose2& truck,
                                          const BedPriorConfig& prior) {
   const double yaw = std::atan2(voi.y_m - truck.y_m, voi.x_m - truck.x_m);
@@ -63,6 +106,12 @@ void TruckBedFilter::initialise_from_voi(const geometry::Point2& voi, const geom
   rejections_in_a_row_ = 0;
   accepted_ = rejected_ = two_sided_ = 0;
   refused_by_trace_ = 0;
+  refused_by_extent_ = 0;
+  guard_run_ = 0;
+  // The ends are kept: a restart from the prior (the line was stuck) learns nothing new about
+  // where the bed's corners are. reset() forgets them. The traces go: kept, one made before the
+  // restart refused more good pairs than wrong ones (187 against 190 of 200 bed places, seed
+  // 2027).
   left_trace_.clear();
   right_trace_.clear();
 }
@@ -103,14 +152,23 @@ BedUpdate TruckBedFilter::update(const BedMeasurement& m) {
     // edge obliquely, at the bed's height, and makes a pair turned by 0.4-0.9 rad. A bed really
     // turned that far from the VOI's bearing is not found (a named failure, not a wrong line).
     const double yaw_m = std::atan2(-(m.left.x_m - m.right.x_m), m.left.y_m - m.right.y_m);
-    if (pair_contradicts_a_trace(yaw_m)) {
+    if (pair_leaves_the_face(m)) {
+      // Not counted towards re-initialising (that would start the line from this very pair):
+      // its other point agrees with the line. First, as it also tells where the corner is.
+      ++rejected_;
+      ++refused_by_extent_;
+      return BedUpdate::kRejected;
+    }
+    if (const std::optional<TraceLine> line = contradicting_trace(yaw_m)) {
       // Not counted towards re-initialising: that would start the line from this very pair.
+      note_side_hit(m, *line);
       ++rejected_;
       ++refused_by_trace_;
       return BedUpdate::kRejected;
     }
     if (std::abs(geometry::wrap_angle(yaw_m - x_(2))) > config_.max_pair_yaw_change_rad) {
       ++rejected_;
+      if (!line_fixed()) note_guard_refusal(m, yaw_m);
       // A run of them, though, says the line is the wrong one (it came from such a pair): the
       // latest pair, seen from where the wrong line led the truck, starts it again.
       if (++rejections_in_a_row_ >= config_.reinit_after_rejections) {
@@ -121,6 +179,7 @@ BedUpdate TruckBedFilter::update(const BedMeasurement& m) {
       }
       return BedUpdate::kRejected;
     }
+    guard_run_ = 0;
     if (two_sided_ == 0) {
       // The first pair fixes the line; the prior only judged it.
       const double h = x_(0);
@@ -132,6 +191,8 @@ BedUpdate TruckBedFilter::update(const BedMeasurement& m) {
       }
       ++accepted_;
       ++two_sided_;
+      note_on_face(m.left);
+      note_on_face(m.right);
       return BedUpdate::kAccepted;
     }
   }
@@ -177,10 +238,82 @@ BedUpdate TruckBedFilter::update(const BedMeasurement& m) {
   p_ = i_kh * p_ * i_kh.transpose() + k * r * k.transpose();
   ++accepted_;
   if (both) ++two_sided_;
+  // Only points that judged the line (a one-sided point before both sides were seen moved only
+  // its distance, so it says nothing about where along the edge the face is).
+  if (!hold_yaw) {
+    if (m.has_left) note_on_face(m.left);
+    if (m.has_right) note_on_face(m.right);
+  }
   return BedUpdate::kAccepted;
 }
 
-bool TruckBedFilter::pair_contradicts_a_trace(double pair_yaw) const {
+bool TruckBedFilter::line_judges_points() const {
+  return line_fixed() && std::sqrt(p_(1, 1)) <= config_.extent_min_sigma_m &&
+         std::sqrt(p_(2, 2)) <= config_.extent_max_yaw_sigma_rad;
+}
+
+void TruckBedFilter::note_on_face(const geometry::Point2& p) {
+  note_inside(ends_[0], x_(2), 1.0, p, config_.corner_tolerance_m);
+  note_inside(ends_[1], x_(2), -1.0, p, config_.corner_tolerance_m);
+}
+
+bool TruckBedFilter::pair_leaves_the_face(const BedMeasurement& m) {
+  if (!line_judges_points()) return false;
+  const double yaw = x_(2);
+  // A point's depth from the line and its 1-sigma from the estimate's covariance.
+  const auto judge = [&](const geometry::Point2& p, bool& on, bool& deep) {
+    const Eigen::RowVector3d j(0.0, -1.0, -std::sin(yaw) * p.x_m + std::cos(yaw) * p.y_m);
+    const double sigma = std::sqrt(std::max((j * p_ * j.transpose())(0, 0), 0.0));
+    const double d = depth_of(p);
+    on = std::abs(d) <= config_.on_face_m + 3.0 * sigma;
+    deep = d > config_.off_face_m + 3.0 * sigma;
+  };
+  bool left_on = false, left_deep = false, right_on = false, right_deep = false;
+  judge(m.left, left_on, left_deep);
+  judge(m.right, right_on, right_deep);
+  if (left_on && right_deep) {
+    note_on_face(m.left);
+    note_beyond(ends_[1], yaw, -1.0, m.right, config_.corner_tolerance_m);
+    return true;
+  }
+  if (right_on && left_deep) {
+    note_on_face(m.right);
+    note_beyond(ends_[0], yaw, 1.0, m.left, config_.corner_tolerance_m);
+    return true;
+  }
+  // A plane past a corner already found, whatever it saw there, unless it is on the face (then
+  // the face reaches that far, and the update will say so).
+  const auto past = [&](const BedEnd& e, double outward, const geometry::Point2& p, bool on) {
+    return e.has_beyond && !on &&
+           outward * along_edge(yaw, p) >= outward * along_edge(yaw, e.beyond);
+  };
+  return past(ends_[0], 1.0, m.left, left_on) || past(ends_[1], -1.0, m.right, right_on);
+}
+
+void TruckBedFilter::note_guard_refusal(const BedMeasurement& m, double pair_yaw) {
+  const std::int32_t turn = geometry::wrap_angle(pair_yaw - x_(2)) > 0.0 ? 1 : -1;
+  guard_run_ = (guard_run_ * turn > 0) ? guard_run_ + turn : turn;
+  if (static_cast<std::uint32_t>(std::abs(guard_run_)) < config_.suspect_after_refusals) return;
+  const double yaw = x_(2);
+  if (turn > 0) {  // the right plane past the right corner
+    note_inside(ends_[1], yaw, -1.0, m.left, config_.corner_tolerance_m);
+    note_beyond(ends_[1], yaw, -1.0, m.right, config_.corner_tolerance_m);
+  } else {
+    note_inside(ends_[0], yaw, 1.0, m.right, config_.corner_tolerance_m);
+    note_beyond(ends_[0], yaw, 1.0, m.left, config_.corner_tolerance_m);
+  }
+}
+
+std::optional<geometry::Point2> TruckBedFilter::corner(BedSide side) const {
+  const double yaw = x_(2);
+  const std::optional<double> s = corner_along(end(side), yaw);
+  if (!s) return std::nullopt;
+  const double c = std::cos(yaw), sn = std::sin(yaw);
+  return geometry::Point2{x_(1) * c - *s * sn, x_(1) * sn + *s * c};
+}
+
+std::optional<TruckBedFilter::TraceLine> TruckBedFilter::contradicting_trace(
+    double pair_yaw) const {
   for (const EdgeTrace* t : {&left_trace_, &right_trace_}) {
     double trace_line_yaw = 0.0;
     // A trace far from the prior's heading ran along the bed's side, not its rear edge.
@@ -190,10 +323,50 @@ bool TruckBedFilter::pair_contradicts_a_trace(double pair_yaw) const {
             config_.trace_max_off_prior_rad &&
         std::abs(geometry::wrap_angle(trace_line_yaw - pair_yaw)) >
             config_.trace_pair_tolerance_rad) {
-      return true;
+      const geometry::Point2 mean = trace_mean(*t);
+      return TraceLine{trace_line_yaw,
+                       std::cos(trace_line_yaw) * mean.x_m + std::sin(trace_line_yaw) * mean.y_m};
     }
   }
-  return false;
+  return std::nullopt;
+}
+
+void TruckBedFilter::note_side_hit(const BedMeasurement& m, const TraceLine& line) {
+  const double c = std::cos(line.yaw), s = std::sin(line.yaw);
+  const double left = c * m.left.x_m + s * m.left.y_m - line.rho;
+  const double right = c * m.right.x_m + s * m.right.y_m - line.rho;
+  const double tol = config_.corner_tolerance_m;
+  if (std::abs(left) <= config_.on_face_m && right > config_.off_face_m) {
+    note_inside(ends_[1], line.yaw, -1.0, m.left, tol);
+    note_beyond(ends_[1], line.yaw, -1.0, m.right, tol);
+  } else if (std::abs(right) <= config_.on_face_m && left > config_.off_face_m) {
+    note_inside(ends_[0], line.yaw, 1.0, m.right, tol);
+    note_beyond(ends_[0], line.yaw, 1.0, m.left, tol);
+  }
+}
+
+double TruckBedFilter::edge_heading() const {
+  if (line_fixed()) return x_(2);
+  // The longer of the two traces that make a line near the prior's heading.
+  double best = x_(2), best_extent = 0.0;
+  for (const EdgeTrace* t : {&left_trace_, &right_trace_}) {
+    double yaw = 0.0;
+    if (!trace_yaw(*t, x_(2), config_.trace_min_extent_m, config_.trace_max_rms_m, yaw) ||
+        std::abs(geometry::wrap_angle(yaw - prior_yaw_)) > config_.trace_max_off_prior_rad) {
+      continue;
+    }
+    double lo = 0.0, hi = 0.0;
+    for (std::size_t i = 0; i < t->count; ++i) {
+      const double a = along_edge(yaw, t->points[i]);
+      lo = i == 0 ? a : std::min(lo, a);
+      hi = i == 0 ? a : std::max(hi, a);
+    }
+    if (hi - lo > best_extent) {
+      best_extent = hi - lo;
+      best = yaw;
+    }
+  }
+  return best;
 }
 
 geometry::Pose2 TruckBedFilter::edge_at(const geometry::Point2& p) const {

@@ -10,6 +10,7 @@
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <optional>
 
 #include "geometry/pose2.hpp"
 
@@ -61,7 +62,50 @@ struct TruckBedFilterConfig {
   double trace_pair_tolerance_rad = 0.12;
   double trace_max_off_prior_rad = 0.5;  // farther from the prior's heading: the bed's side
   double trace_point_spacing_m = 0.02;   // a point nearer than this to the last kept is not kept
+  // The bed's lateral extent. Once the line is known this well, a pair with one point on it and
+  // the other deeper than it by more than off_face_m saw the rear face with one plane and the
+  // bed's side (past the corner) with the other: the deep plane is beyond the corner. The edge
+  // points scatter by 1 cm along the normal; a side hit is 5 cm to 0.8 m deeper.
+  double extent_min_sigma_m = 0.03;        // the line's distance known this well (1 sigma) first
+  double extent_max_yaw_sigma_rad = 0.03;  // ... and its heading
+  double on_face_m = 0.03;
+  double off_face_m = 0.06;
+  // Before the line is fixed, pairs the guard refuses this many times in a row, all turned the
+  // same way from the estimate, name the plane past the corner: a plane past the right corner
+  // meets the side behind the rear edge, which turns the pair's normal to the left (positive),
+  // and past the left corner to the right. A bed really turned past the guard from the VOI's
+  // bearing makes such a run too; what the mission does with the corner is bounded by the VOI.
+  std::uint32_t suspect_after_refusals = 5;
+  // A side hit lies on the side's line, so along the edge it is at the corner, where the face's
+  // own outermost points can be too: within this of each other they do not contradict.
+  double corner_tolerance_m = 0.05;
 };
+
+// One end of the bed's rear edge (left: along +t, t the edge's direction to the left seen from
+// the truck, t = (-sin yaw, cos yaw); right: along -t). `inside` is the outermost point towards
+// this end where a plane saw the rear face, `beyond` the innermost point a plane past the corner
+// saw instead: the bed's side, behind the rear edge. The side runs into the bed from the corner,
+// so along the edge that point is the corner.
+struct BedEnd {
+  bool has_inside = false;
+  bool has_beyond = false;
+  geometry::Point2 inside;
+  geometry::Point2 beyond;
+};
+
+enum class BedSide : std::uint8_t { kLeft, kRight };
+
+// The coordinate of `p` along an edge whose inward normal has angle `yaw` (positive to the left).
+double along_edge(double yaw, const geometry::Point2& p);
+// Notes evidence for one end, `outward` +1 for the left end and -1 for the right. A point on the
+// face more than `tolerance_m` past `beyond` clears it (the face reaches that far); a point
+// beyond that lies more than that inside a known face point is contradicted and ignored.
+void note_inside(BedEnd& end, double yaw, double outward, const geometry::Point2& p,
+                 double tolerance_m);
+void note_beyond(BedEnd& end, double yaw, double outward, const geometry::Point2& p,
+                 double tolerance_m);
+// The corner's coordinate along the edge (beyond's); nothing when no plane has been past it.
+std::optional<double> corner_along(const BedEnd& end, double yaw);
 
 // The last points one vertical plane found on an edge, site frame, a fixed ring.
 struct EdgeTrace {
@@ -78,6 +122,9 @@ struct EdgeTrace {
 // the line or scatters more than `max_rms_m` about it.
 bool trace_yaw(const EdgeTrace& trace, double yaw_hint, double min_extent_m, double max_rms_m,
                double& yaw);
+
+// The mean of a trace's points: with trace_yaw's normal, the line through it.
+geometry::Point2 trace_mean(const EdgeTrace& trace);
 
 // kIgnored: a one-sided measurement before both sides have fixed the bed's heading (one edge
 // point against the prior's loose heading would turn the line about it).
@@ -97,7 +144,12 @@ class TruckBedFilter {
   // `truck`: the bed faces the truck, its edge somewhat before the VOI.
   void initialise_from_voi(const geometry::Point2& voi_centre, const geometry::Pose2& truck,
                            const BedPriorConfig& prior);
-  void reset() { initialised_ = false; }
+  void reset() {
+    initialised_ = false;
+    ends_ = {};
+    left_trace_.clear();
+    right_trace_.clear();
+  }
   void predict(double distance_driven_m);
   BedUpdate update(const BedMeasurement& m);
 
@@ -119,11 +171,37 @@ class TruckBedFilter {
   [[nodiscard]] double last_mahalanobis2() const { return last_d2_; }
   // Pairs refused because a plane's own trace disagreed with them.
   [[nodiscard]] std::uint64_t refused_by_trace() const { return refused_by_trace_; }
+  // Pairs refused because one of their planes was past a corner of the bed.
+  [[nodiscard]] std::uint64_t refused_by_extent() const { return refused_by_extent_; }
+  [[nodiscard]] const BedEnd& end(BedSide side) const {
+    return ends_[side == BedSide::kLeft ? 0 : 1];
+  }
+  // The corner of that end on the edge line, site frame, when a plane has been past it.
+  [[nodiscard]] std::optional<geometry::Point2> corner(BedSide side) const;
+  // The edge's heading as best known: the line's once a pair has fixed it, else a plane's trace
+  // along the rear edge (within the prior's tolerance), else the prior's.
+  [[nodiscard]] double edge_heading() const;
 
  private:
   void initialise(const BedMeasurement& m);
-  // Whether a plane's trace (along the rear edge) disagrees with a pair's heading.
-  [[nodiscard]] bool pair_contradicts_a_trace(double pair_yaw) const;
+  // A line as its normal's angle and its distance from the origin.
+  struct TraceLine {
+    double yaw = 0.0;
+    double rho = 0.0;
+  };
+  // The line of a plane's trace (along the rear edge) that disagrees with a pair's heading, if
+  // one does.
+  [[nodiscard]] std::optional<TraceLine> contradicting_trace(double pair_yaw) const;
+  // A pair the trace's line refused: a point of it deeper than that line, the other on it, is a
+  // plane past a corner, meeting the bed's side.
+  void note_side_hit(const BedMeasurement& m, const TraceLine& line);
+  // Whether the line is known well enough to judge single points against it.
+  [[nodiscard]] bool line_judges_points() const;
+  // A pair one of whose planes is past a corner (see TruckBedFilterConfig::off_face_m), noted.
+  [[nodiscard]] bool pair_leaves_the_face(const BedMeasurement& m);
+  void note_on_face(const geometry::Point2& p);
+  // A pair the heading guard refused: a run of them turned the same way names a corner.
+  void note_guard_refusal(const BedMeasurement& m, double pair_yaw);
 
   TruckBedFilterConfig config_;
   BedVector x_ = BedVector::Zero();
@@ -137,6 +215,9 @@ class TruckBedFilter {
   EdgeTrace left_trace_, right_trace_;
   std::uint64_t refused_by_trace_ = 0;
   double prior_yaw_ = 0.0;  // the heading initialise_from_voi() assumed
+  std::array<BedEnd, 2> ends_{};  // left, right
+  std::uint64_t refused_by_extent_ = 0;
+  std::int32_t guard_run_ = 0;  // guard refusals in a row: + turned left, - turned right
 };
 
 }  // namespace forklift::estimation

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <limits>
+#include <optional>
 
 namespace forklift::mission {
 
@@ -247,9 +249,8 @@ bool Mission::to_voi(const MissionInputs& in, double stop_at_m, MissionOutputs& 
 }
 
 void Mission::start_to_voi(const MissionInputs& in) {
-  const geometry::Point2 voi = status_.directive.voi;
   voi_line_ = {{in.vehicle.x_m, in.vehicle.y_m,
-                std::atan2(voi.y_m - in.vehicle.y_m, voi.x_m - in.vehicle.x_m)}};
+                std::atan2(aim_.y_m - in.vehicle.y_m, aim_.x_m - in.vehicle.x_m)}};
 }
 
 bool Mission::voi_out_of_view(const MissionInputs& in) const {
@@ -345,6 +346,8 @@ MissionOutputs Mission::step(const MissionInputs& in) {
     status_.scan_attempts = 0;
     want_yaw_ = false;
     approached_voi_ = false;
+    reaimed_ = false;
+    aim_ = pending_.voi;
     rescanned_nearer_ = false;
     swept_low_ = false;
     early_align_ = false;
@@ -967,7 +970,7 @@ void Mission::step_place(const MissionInputs& in, MissionOutputs& out) {
   switch (status_.phase) {
     case Phase::kToVoi:
       out.setpoint.mode = control::JogMode::kApproach;
-      if (to_voi(in, c.voi_approach_to_m, out)) {
+      if (to_voi(in, to_voi_stop_m_, out)) {
         status_.phase = Phase::kBedSearch;
         phase_since_s_ = in.now_s;
       }
@@ -981,7 +984,11 @@ void Mission::step_place(const MissionInputs& in, MissionOutputs& out) {
       if (in.standing && !approached_voi_ &&
           (voi_out_of_view(in) || in.now_s - phase_since_s_ > c.bed_search_s)) {
         approached_voi_ = true;
+        aim_ =
+            away_from_corners(status_.directive.voi,
+                              status_.directive.voi_radius_m - c.voi_inside_margin_m, in.vehicle);
         start_to_voi(in);
+        to_voi_stop_m_ = c.voi_approach_to_m;
         status_.phase = Phase::kToVoi;
         phase_since_s_ = in.now_s;
         break;
@@ -990,6 +997,23 @@ void Mission::step_place(const MissionInputs& in, MissionOutputs& out) {
       // The line fixed by both planes, its distance and heading known: then the place is planned.
       if (!bed_.line_fixed() || bed_.accepted() < 10 || std::sqrt(bed_.covariance()(1, 1)) > 0.02 ||
           std::sqrt(bed_.covariance()(2, 2)) > c.bed_max_yaw_sigma_rad) {
+        // Standing there, a plane past a corner sees the bed's side until the truck turns: once,
+        // towards the VOI moved away from that corner.
+        const double voi_distance = std::hypot(status_.directive.voi.x_m - in.vehicle.x_m,
+                                               status_.directive.voi.y_m - in.vehicle.y_m);
+        if (in.standing && approached_voi_ && !reaimed_ &&
+            (bed_.corner(estimation::BedSide::kLeft) || bed_.corner(estimation::BedSide::kRight)) &&
+            voi_distance - c.bed_reaim_m >= c.bed_reaim_nearest_m) {
+          reaimed_ = true;
+          aim_ =
+              away_from_corners(status_.directive.voi,
+                                status_.directive.voi_radius_m - c.voi_inside_margin_m, in.vehicle);
+          start_to_voi(in);
+          to_voi_stop_m_ = voi_distance - c.bed_reaim_m;
+          status_.phase = Phase::kToVoi;
+          phase_since_s_ = in.now_s;
+          break;
+        }
         // Faced from nearby and still not found: standing longer shows nothing new.
         if (approached_voi_ && in.now_s - phase_since_s_ > c.bed_search_timeout_s) {
           fail("truck bed not detected", in.now_s);
@@ -997,8 +1021,17 @@ void Mission::step_place(const MissionInputs& in, MissionOutputs& out) {
         break;
       }
       // Square to the bed edge, as near the VOI's centre as the carriage may go: its heel stops
-      // before the edge, so the pallet's near face is at the edge.
-      const geometry::Pose2 edge = bed_.edge_at(status_.directive.voi);
+      // before the edge, so the pallet's near face is at the edge. Along the edge, both vertical
+      // planes inside the corners found, as far as the pallet's centre stays inside the VOI.
+      const geometry::Pose2 foot = bed_.edge_at(status_.directive.voi);
+      const geometry::Pose2 unmoved =
+          geometry::ahead(geometry::ahead(foot, -c.bed_edge_clearance_m), pallet_centre);
+      const double off = std::hypot(unmoved.x_m - status_.directive.voi.x_m,
+                                    unmoved.y_m - status_.directive.voi.y_m);
+      const double room = status_.directive.voi_radius_m - c.voi_inside_margin_m;
+      const geometry::Point2 moved = away_from_corners(
+          {foot.x_m, foot.y_m}, std::sqrt(std::max(room * room - off * off, 0.0)));
+      const geometry::Pose2 edge{moved.x_m, moved.y_m, foot.yaw_rad};
       const geometry::Pose2 heel = geometry::ahead(edge, -c.bed_edge_clearance_m);
       const geometry::Pose2 centre = geometry::ahead(heel, pallet_centre);
       if (std::hypot(centre.x_m - status_.directive.voi.x_m,
@@ -1137,6 +1170,67 @@ void Mission::restart_bed_if_stuck(const MissionInputs& in) {
   bed_accepted_seen_ = bed_.accepted();
   last_bed_accept_s_ = in.now_s;
   ++status_.bed_restarts;
+}
+
+geometry::Point2 Mission::away_from_corners(const geometry::Point2& p, double max_shift_m,
+                                            const std::optional<geometry::Pose2>& from) const {
+  const double yaw = bed_.edge_heading(), rho = bed_.state()(1);
+  const std::optional<double> left =
+      estimation::corner_along(bed_.end(estimation::BedSide::kLeft), yaw);
+  const std::optional<double> right =
+      estimation::corner_along(bed_.end(estimation::BedSide::kRight), yaw);
+  const double max_shift = std::max(max_shift_m, 0.0);
+  const auto moved = [&](double shift) {
+    return geometry::Point2{p.x_m - shift * std::sin(yaw), p.y_m + shift * std::cos(yaw)};
+  };
+  const MissionConfig& c = config_;
+  if (!from) {
+    const double at = estimation::along_edge(yaw, p);
+    return moved(shift_inside_corners(at + c.vertical_left_y_m, at + c.vertical_right_y_m, left,
+                                      right, c.bed_corner_margin_m, max_shift));
+  }
+  // Facing the moved point from `from` turns the planes too: a few rounds settle the move (each
+  // leaves a fraction of the last one's error, the edge being nearer than the point).
+  double shift = 0.0;
+  for (int round = 0; round < 4; ++round) {
+    const geometry::Point2 aim = moved(shift);
+    const double heading = std::atan2(aim.y_m - from->y_m, aim.x_m - from->x_m);
+    const PlaneCrossings at = plane_crossings({from->x_m, from->y_m, heading}, c.vertical_left_y_m,
+                                              c.vertical_right_y_m, yaw, rho);
+    shift = std::clamp(shift + shift_inside_corners(at.left_m, at.right_m, left, right,
+                                                    c.bed_corner_margin_m, 2.0 * max_shift),
+                       -max_shift, max_shift);
+  }
+  return moved(shift);
+}
+
+double shift_inside_corners(double left_at_m, double right_at_m,
+                            std::optional<double> left_corner_m,
+                            std::optional<double> right_corner_m, double margin_m,
+                            double max_shift_m) {
+  // The moves allowed: each corner bounds them from one side.
+  const double lo = right_corner_m ? *right_corner_m + margin_m - right_at_m
+                                   : -std::numeric_limits<double>::infinity();
+  const double hi = left_corner_m ? *left_corner_m - margin_m - left_at_m
+                                  : std::numeric_limits<double>::infinity();
+  const double shift = lo <= hi ? std::clamp(0.0, lo, hi) : 0.5 * (lo + hi);
+  return std::clamp(shift, -max_shift_m, max_shift_m);
+}
+
+PlaneCrossings plane_crossings(const geometry::Pose2& truck, double left_m, double right_m,
+                               double edge_yaw, double edge_rho) {
+  const double off = truck.yaw_rad - edge_yaw;
+  const auto crossing = [&](double across_m) {
+    const geometry::Point2 origin{truck.x_m - across_m * std::sin(truck.yaw_rad),
+                                  truck.y_m + across_m * std::cos(truck.yaw_rad)};
+    const double along = estimation::along_edge(edge_yaw, origin);
+    if (std::cos(off) < 0.2) return along;
+    const double to_edge =
+        (edge_rho - std::cos(edge_yaw) * origin.x_m - std::sin(edge_yaw) * origin.y_m) /
+        std::cos(off);
+    return along + to_edge * std::sin(off);
+  };
+  return {crossing(left_m), crossing(right_m)};
 }
 
 // The bed estimate moves in the odometry frame while the truck drives (slip makes the odometry

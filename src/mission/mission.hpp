@@ -150,6 +150,20 @@ struct MissionConfig {
   double bed_search_timeout_s = 15.0;   // place: faced from nearby, the bed not found by then
   double bed_max_yaw_sigma_rad = 0.02;  // place: the bed's heading known this well first
   double bed_restart_s = 2.0;       // standing, nothing accepted this long: the bed filter restarts
+  // The vertical LIDARs' planes across the truck's axis (their mounts' y; loop_params sets them).
+  double vertical_left_y_m = 0.70;
+  double vertical_right_y_m = -0.70;
+  // Place on a bed: a plane past one of the bed's corners meets its side, and the pairs it makes
+  // are wrong. The target moves along the edge to keep both planes this far inside the corners
+  // the bed filter found, as far as the pallet's centre stays this far inside the VOI.
+  double bed_corner_margin_m = 0.10;
+  double voi_inside_margin_m = 0.10;
+  // Standing in the bed search, the line not found and a plane past a corner: the truck drives
+  // this far towards the VOI moved away from that corner (its planes move across the bed only as
+  // it turns), stopping no nearer the VOI than bed_reaim_nearest_m (the pallet on the tines, at
+  // travel height, stays clear of the bed's underside).
+  double bed_reaim_m = 1.5;
+  double bed_reaim_nearest_m = 3.0;
   double rescan_from_m = 3.5;       // a scan that finds nothing is repeated this near the VOI
   double track_voi_radius_m = 0.8;  // once the filter has the pallet: VOI around its estimate
   // The tine LIDAR closer than this to the face sees the blocks' sides and the slots' insides, not
@@ -400,6 +414,12 @@ class Mission {
   double steer_cmd_ = 0.0;
   // Calibration: the script's step, where it started (odometry distance), the observations.
   void keep_place_target_at_bed_edge();
+  // `p` on the bed's edge moved along it, at most `max_shift_m`, so that the vertical planes are
+  // inside the corners the bed filter knows: those of a truck square to the edge at `p` (the
+  // set-down), or, given `from`, of a truck there facing the moved point (a drive towards it).
+  [[nodiscard]] geometry::Point2 away_from_corners(
+      const geometry::Point2& p, double max_shift_m,
+      const std::optional<geometry::Pose2>& from = std::nullopt) const;
   void restart_bed_if_stuck(const MissionInputs& in);
   void step_calibrate(const MissionInputs& in, MissionOutputs& out);
   static constexpr std::size_t kMaxCalibrationObservations = 2048;
@@ -411,7 +431,9 @@ class Mission {
   double travelled_m_ = 0.0;  // path length driven (from the odometry poses)
   double travelled_at_step_m_ = 0.0;
   control::ReferenceLine voi_line_{};
+  geometry::Point2 aim_{};         // where start_to_voi's line points: the VOI, or moved (bed)
   bool approached_voi_ = false;    // drove nearer the VOI once already
+  bool reaimed_ = false;           // place on a bed: drove away from a corner once already
   bool rescanned_nearer_ = false;  // the scan found nothing and was repeated nearer
   bool swept_low_ = false;         // ... or was repeated from the lowest bed
   bool early_align_ = false;       // lost near the face: stopping to sweep the slot band again
@@ -422,6 +444,26 @@ class Mission {
   bool want_yaw_ = false;  // the scan looks for a face of this orientation
   double want_yaw_rad_ = 0.0;
 };
+
+// How far to move a truck along a bed's edge (positive to the left) so that its vertical planes,
+// crossing the edge at left_at_m and right_at_m (coordinates along it), are margin_m inside the
+// corners known: the least move that does it, or, between two corners too near each other for
+// both, the middle; at most max_shift_m either way.
+double shift_inside_corners(double left_at_m, double right_at_m,
+                            std::optional<double> left_corner_m,
+                            std::optional<double> right_corner_m, double margin_m,
+                            double max_shift_m);
+
+// Where the vertical planes of a truck at `truck` (each parallel to its axis, left_m and right_m
+// across it) cross the edge line n(edge_yaw) . p = edge_rho, as coordinates along the edge
+// (estimation::along_edge). A plane nearly parallel to the edge (the truck more than 1.37 rad
+// off square) is taken where it starts.
+struct PlaneCrossings {
+  double left_m = 0.0;
+  double right_m = 0.0;
+};
+PlaneCrossings plane_crossings(const geometry::Pose2& truck, double left_m, double right_m,
+                               double edge_yaw, double edge_rho);
 
 // Whether the tines, `spread_m` apart and `width_m` wide, centred on the slot line, fit inside the
 // two slots of `d` (each within `tolerance_m` of its measured width).

@@ -3,6 +3,7 @@
 
 #include <cmath>
 #include <numbers>
+#include <optional>
 #include <random>
 
 #include "estimation/odometry.hpp"
@@ -326,6 +327,132 @@ TEST(TruckBedFilter, ATraceAlongTheSideDoesNotRefuseTheEdge) {
   EXPECT_EQ(f.update(m), BedUpdate::kAccepted);
   EXPECT_EQ(f.refused_by_trace(), 0U);
   EXPECT_NEAR(f.yaw_rad(), 0.0, 1e-9);
+}
+
+// Along the edge: the left end's evidence, its corner and what contradicts it.
+TEST(BedEnd, EvidenceKnownAnswers) {
+  EXPECT_NEAR(along_edge(0.0, {7.0, 0.4}), 0.4, 1e-12);
+  EXPECT_NEAR(along_edge(0.5 * std::numbers::pi, {0.4, 7.0}), -0.4, 1e-12);
+  BedEnd left;
+  EXPECT_FALSE(corner_along(left, 0.0));
+  note_inside(left, 0.0, 1.0, {7.0, 0.3}, 0.05);
+  note_inside(left, 0.0, 1.0, {7.0, 0.1}, 0.05);  // not farther out: the outermost stays
+  EXPECT_NEAR(left.inside.y_m, 0.3, 1e-12);
+  note_beyond(left, 0.0, 1.0, {7.4, 0.2}, 0.05);  // 0.1 inside the face seen: contradicted
+  EXPECT_FALSE(corner_along(left, 0.0));
+  note_beyond(left, 0.0, 1.0, {7.4, 0.6}, 0.05);
+  note_beyond(left, 0.0, 1.0, {7.2, 0.5}, 0.05);  // the innermost past the corner is kept
+  ASSERT_TRUE(corner_along(left, 0.0));
+  EXPECT_NEAR(*corner_along(left, 0.0), 0.5, 1e-12);
+  note_inside(left, 0.0, 1.0, {7.0, 0.53}, 0.05);  // at the corner, within the tolerance
+  ASSERT_TRUE(corner_along(left, 0.0));
+  note_inside(left, 0.0, 1.0, {7.0, 0.6}, 0.05);  // the face reaches past it: no corner there
+  EXPECT_FALSE(corner_along(left, 0.0));
+  BedEnd right;  // outward is -y for the right end
+  note_inside(right, 0.0, -1.0, {7.0, -0.3}, 0.05);
+  note_beyond(right, 0.0, -1.0, {7.3, -0.55}, 0.05);
+  ASSERT_TRUE(corner_along(right, 0.0));
+  EXPECT_NEAR(*corner_along(right, 0.0), -0.55, 1e-12);
+}
+
+// The bed's rear edge is x = 7 (yaw 0), its right corner at y = -0.6. Once both planes have
+// fixed the line, the truck turns right: the right plane slides past the corner and meets the
+// bed's side (the line y = -0.6, deeper the farther out the plane crosses the edge), while the
+// left plane stays on the rear edge. Those pairs are refused without re-initialising the line
+// however many come, and the corner is found where the side is.
+TEST(TruckBedFilter, APlanePastTheCornerIsRefusedAndFindsIt) {
+  TruckBedFilter f;
+  f.initialise_from_voi({7.5, 0.0}, {0.0, 0.0, 0.0}, BedPriorConfig{});
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> n(0.0, 0.005);
+  BedMeasurement m;
+  m.height_m = 1.2;
+  m.range_m = 5.0;
+  for (int i = 0; i < 30; ++i) {
+    m.left = {7.0 + n(rng), 0.5};
+    m.right = {7.0 + n(rng), -0.5};
+    EXPECT_EQ(f.update(m), BedUpdate::kAccepted) << i;
+  }
+  EXPECT_FALSE(f.corner(BedSide::kRight));
+  const double slant = std::tan(0.3);  // the planes' angle to the bed's side
+  for (int k = 0; k < 40; ++k) {
+    const double shift = -0.01 * k;
+    const double crossing = -0.5 + shift;  // where the right plane crosses the edge's line
+    m.left = {7.0 + n(rng), 0.5 + shift};
+    m.right = crossing >= -0.6 ? geometry::Point2{7.0 + n(rng), crossing}
+                               : geometry::Point2{7.0 + (-0.6 - crossing) / slant, -0.6};
+    const bool on_face = crossing >= -0.6;
+    const bool deep = m.right.x_m > 7.1;  // past the off-face threshold, with its 3 sigma
+    const BedUpdate u = f.update(m);
+    if (on_face) {
+      EXPECT_EQ(u, BedUpdate::kAccepted) << k;
+    } else if (deep) {
+      EXPECT_EQ(u, BedUpdate::kRejected) << k;
+    }
+    EXPECT_NE(u, BedUpdate::kReinitialised) << k;
+  }
+  EXPECT_GE(f.refused_by_extent(), 25U);
+  EXPECT_NEAR(f.yaw_rad(), 0.0, 0.005);
+  EXPECT_NEAR(f.depth_of({7.0, 0.0}), 0.0, 0.01);
+  const std::optional<geometry::Point2> corner = f.corner(BedSide::kRight);
+  ASSERT_TRUE(corner);
+  EXPECT_NEAR(corner->y_m, -0.6, 0.02);
+  EXPECT_NEAR(corner->x_m, 7.0, 0.01);  // on the edge line
+  EXPECT_FALSE(f.corner(BedSide::kLeft));
+  // A plane past the corner found is refused even where its point is not deep: not on the face.
+  m.left = {7.0, 0.1};
+  m.right = {7.05, -0.75};
+  EXPECT_EQ(f.update(m), BedUpdate::kRejected);
+  // A pair with both points on the face is still accepted.
+  m.left = {7.0, 0.4};
+  m.right = {7.0, -0.4};
+  EXPECT_EQ(f.update(m), BedUpdate::kAccepted);
+  // reset() forgets the corners; a restart from the VOI keeps them.
+  f.initialise_from_voi({7.5, 0.0}, {0.0, 0.0, 0.0}, BedPriorConfig{});
+  EXPECT_TRUE(f.corner(BedSide::kRight));
+  f.reset();
+  EXPECT_FALSE(f.corner(BedSide::kRight));
+}
+
+// Standing before the line is fixed, the right plane past the right corner: its point on the
+// side behind the rear edge turns every pair's normal to the left, past the heading guard. A run
+// of such refusals names the right plane as the one past its corner, there; a run turned the
+// other way, the left. Refusals that alternate name nothing.
+TEST(TruckBedFilter, GuardRefusalsTurnedOneWayNameThePlanePastTheCorner) {
+  const auto run = [](double right_depth, double left_depth, int count) {
+    TruckBedFilter f;
+    f.initialise_from_voi({7.5, 0.0}, {0.0, 0.0, 0.0}, BedPriorConfig{});
+    BedMeasurement m;
+    m.height_m = 1.2;
+    m.range_m = 5.0;
+    m.left = {7.0 + left_depth, 0.7};
+    m.right = {7.0 + right_depth, -0.7};
+    for (int i = 0; i < count; ++i) EXPECT_EQ(f.update(m), BedUpdate::kRejected) << i;
+    return f;
+  };
+  const TruckBedFilter right = run(0.6, 0.0, 5);  // 0.6 m deeper over 1.4 m: +0.40 rad
+  ASSERT_TRUE(right.corner(BedSide::kRight));
+  EXPECT_NEAR(along_edge(right.yaw_rad(), *right.corner(BedSide::kRight)), -0.7, 1e-9);
+  EXPECT_FALSE(right.corner(BedSide::kLeft));
+  EXPECT_FALSE(right.line_fixed());
+  const TruckBedFilter left = run(0.0, 0.6, 5);
+  ASSERT_TRUE(left.corner(BedSide::kLeft));
+  EXPECT_NEAR(along_edge(left.yaw_rad(), *left.corner(BedSide::kLeft)), 0.7, 1e-9);
+  EXPECT_FALSE(left.corner(BedSide::kRight));
+  EXPECT_FALSE(run(0.6, 0.0, 4).corner(BedSide::kRight));  // one short of the run
+  TruckBedFilter alternating;
+  alternating.initialise_from_voi({7.5, 0.0}, {0.0, 0.0, 0.0}, BedPriorConfig{});
+  BedMeasurement m;
+  m.height_m = 1.2;
+  m.range_m = 5.0;
+  for (int i = 0; i < 12; ++i) {
+    const double d = i % 2 == 0 ? 0.6 : -0.6;
+    m.left = {7.0, 0.7};
+    m.right = {7.0 + d, -0.7};
+    EXPECT_EQ(alternating.update(m), BedUpdate::kRejected) << i;
+  }
+  EXPECT_FALSE(alternating.corner(BedSide::kLeft));
+  EXPECT_FALSE(alternating.corner(BedSide::kRight));
 }
 
 }  // namespace

@@ -803,6 +803,100 @@ TEST(Mission, PerceptionRequestAsksForTheTruckOnlyOnTruckMissions) {
   EXPECT_FALSE(truck.out().perception.pallet);
 }
 
+// ---- A place near a bed's corner ------------------------------------------------------------
+
+// The bed's rear edge at x = 4.4, its right corner at y = -0.6, the VOI 0.5 m inside it. Standing
+// in front of the VOI the right plane (0.7 m right of the axis) is past the corner and sees the
+// bed's side 0.6 m behind the edge, so the line is not found standing there; the truck drives
+// towards the VOI moved left, and once both planes are on the rear face the target is moved
+// left too: the right plane crosses the edge the margin inside the corner, the pallet's centre
+// still inside the VOI.
+TEST(Mission, APlaceNearABedsCornerKeepsBothPlanesOnTheRearFace) {
+  const MissionConfig c;
+  Rig rig(c);
+  rig.pallet.reset();
+  rig.load_kg = 350.0;
+  rig.mission().set_carried(0.05, 0.8, 0.122);
+  Directive d;
+  d.action = Action::kPlace;
+  d.support = Support::kTruck;
+  d.voi = {4.9, -0.1};
+  d.voi_radius_m = 0.6;
+  ASSERT_TRUE(rig.mission().start(d, rig.now_s()));
+  estimation::BedMeasurement past;
+  past.height_m = 1.2;
+  past.range_m = 4.4;
+  past.left = {4.4, 0.7};
+  past.right = {5.0, -0.6};
+  rig.beds = {past};
+  rig.run(0.08);  // 8 pairs: fewer than the 15 that would start the line from one of them
+  rig.beds.clear();
+  const estimation::TruckBedFilter& bed = rig.mission().bed_filter();
+  EXPECT_FALSE(bed.line_fixed());
+  ASSERT_TRUE(bed.corner(estimation::BedSide::kRight));
+  EXPECT_FALSE(bed.corner(estimation::BedSide::kLeft));
+  // After the bed search's wait, a drive towards the VOI moved left (the first drive, to 5 m,
+  // has nothing to do: the VOI is 4.9 m away).
+  ASSERT_TRUE(rig.run_until(
+      [](const Rig& r) { return r.status().phase == Phase::kToVoi && r.truck().speed_mps > 0.1; },
+      20.0));
+  ASSERT_TRUE(
+      rig.run_until([](const Rig& r) { return r.status().phase == Phase::kBedSearch; }, 30.0));
+  EXPECT_NEAR(rig.truck().x_m, c.bed_reaim_m, 0.1);
+  EXPECT_GT(rig.truck().yaw_rad, 0.005);  // turned left, away from the corner
+  EXPECT_GT(rig.truck().y_m, 0.0);
+  estimation::BedMeasurement face = past;
+  face.left = {4.4, 0.9};
+  face.right = {4.4, -0.5};
+  rig.beds = {face};
+  ASSERT_TRUE(
+      rig.run_until([](const Rig& r) { return r.status().phase != Phase::kBedSearch; }, 10.0));
+  EXPECT_EQ(rig.status().phase, Phase::kPlanning) << rig.status().failure;
+  ASSERT_TRUE(bed.corner(estimation::BedSide::kRight));
+  EXPECT_NEAR(bed.corner(estimation::BedSide::kRight)->y_m, -0.6, 1e-3);
+  const geometry::Pose2 target = rig.status().set_down_target;
+  EXPECT_NEAR(target.yaw_rad, 0.0, 1e-3);
+  EXPECT_NEAR(target.x_m, 4.4 - c.bed_edge_clearance_m + 0.05, 1e-3);
+  // The right plane the margin inside the corner: the target moved 0.3 m left of the VOI's foot.
+  EXPECT_NEAR(target.y_m, -0.6 + c.bed_corner_margin_m - c.vertical_right_y_m, 1e-3);
+  EXPECT_NEAR(target.y_m - d.voi.y_m, 0.3, 1e-3);
+  const double centre_x = target.x_m + 0.4;  // the pallet's centre: half its 0.8 m depth in
+  EXPECT_LT(std::hypot(centre_x - d.voi.x_m, target.y_m - d.voi.y_m),
+            d.voi_radius_m - c.voi_inside_margin_m);
+}
+
+// The least move along the edge that keeps planes at +-0.7 m a margin of 0.1 m inside the corners.
+TEST(ShiftInsideCorners, KnownAnswers) {
+  const std::optional<double> none;
+  EXPECT_DOUBLE_EQ(shift_inside_corners(1.0, -0.4, none, none, 0.1, 0.5), 0.0);
+  // Right corner at -0.6, the truck's axis at -0.1: its right plane 0.2 past it with the margin.
+  EXPECT_NEAR(shift_inside_corners(0.6, -0.8, none, -0.6, 0.1, 0.5), 0.3, 1e-12);
+  EXPECT_NEAR(shift_inside_corners(0.6, -0.8, none, -0.6, 0.1, 0.25), 0.25, 1e-12);
+  EXPECT_NEAR(shift_inside_corners(0.8, -0.6, 0.6, none, 0.1, 0.5), -0.3, 1e-12);
+  // Already inside: no move.
+  EXPECT_DOUBLE_EQ(shift_inside_corners(0.7, -0.7, none, -1.2, 0.1, 0.5), 0.0);
+  EXPECT_DOUBLE_EQ(shift_inside_corners(0.9, -0.5, 1.2, -1.2, 0.1, 0.5), 0.0);
+  // Corners 1 m apart cannot hold planes 1.4 m apart with margins: the middle between them.
+  EXPECT_NEAR(shift_inside_corners(0.8, -0.6, 0.5, -0.5, 0.1, 0.5), -0.1, 1e-12);
+}
+
+// Square to the edge the planes cross it where they are; turned, they cross it farther along,
+// by the distance to it times the tangent of the turn.
+TEST(PlaneCrossings, KnownAnswers) {
+  const PlaneCrossings square = plane_crossings({0.0, 0.3, 0.0}, 0.7, -0.7, 0.0, 5.0);
+  EXPECT_NEAR(square.left_m, 1.0, 1e-12);
+  EXPECT_NEAR(square.right_m, -0.4, 1e-12);
+  const double a = 0.2;
+  const PlaneCrossings turned = plane_crossings({0.0, 0.0, a}, 0.7, -0.7, 0.0, 5.0);
+  EXPECT_NEAR(turned.left_m, 0.7 * std::cos(a) + (5.0 + 0.7 * std::sin(a)) * std::tan(a), 1e-12);
+  EXPECT_NEAR(turned.right_m, -0.7 * std::cos(a) + (5.0 - 0.7 * std::sin(a)) * std::tan(a), 1e-12);
+  // The same truck and edge turned together by a quarter: the same crossings.
+  const double q = 0.5 * std::numbers::pi;
+  const PlaneCrossings rotated = plane_crossings({0.0, 0.0, a + q}, 0.7, -0.7, q, 5.0);
+  EXPECT_NEAR(rotated.left_m, turned.left_m, 1e-12);
+  EXPECT_NEAR(rotated.right_m, turned.right_m, 1e-12);
+}
+
 // ---- tines_fit ------------------------------------------------------------------------------
 
 TEST(TinesFit, KnownAnswers) {
