@@ -98,9 +98,9 @@ TEST(RayCaster, NearestOfSeveralParts) {
   EXPECT_EQ(scene.objects[0].parts[bottom.part].kind, PartKind::kBottomBoard);
 }
 
-// A fan must return exactly what cast() returns: the same distance, object, part, normal and
-// reflectivity, bit for bit, for rays that hit, rays that graze the boxes and rays that miss.
-TEST(RayCaster, FanIsExactlyCast) {
+// A pallet 3 m out, turned 0.3 rad, and a truck 6 m out beyond it, turned the other way: the
+// scene the fan tests cast into.
+Scene pallet_and_truck() {
   Scene scene;
   PalletSpec spec;
   spec.x_m = 3.0;
@@ -112,6 +112,13 @@ TEST(RayCaster, FanIsExactlyCast) {
   truck.y_m = -1.0;
   truck.yaw_rad = -0.2;
   scene.objects.push_back(make_truck(truck));
+  return scene;
+}
+
+// A fan must return exactly what cast() returns: the same distance, object, part, normal and
+// reflectivity, bit for bit, for rays that hit, rays that graze the boxes and rays that miss.
+TEST(RayCaster, FanIsExactlyCast) {
+  Scene scene = pallet_and_truck();
   ClutterBox c;
   c.x_m = -2.0;
   c.y_m = 3.0;
@@ -160,17 +167,7 @@ TEST(RayCaster, FanIsExactlyCast) {
 // cast() returns, for rays in its plane aimed at part corners a little off (the rays that the
 // culling of parts could get wrong), from outside the objects and from inside a pallet's opening.
 TEST(RayCaster, PlanarFanIsExactlyCast) {
-  Scene scene;
-  PalletSpec spec;
-  spec.x_m = 3.0;
-  spec.y_m = 0.4;
-  spec.yaw_rad = 0.3;
-  scene.objects.push_back(make_pallet(spec, 0.0));
-  TruckSpec truck;
-  truck.x_m = 6.0;
-  truck.y_m = -1.0;
-  truck.yaw_rad = -0.2;
-  scene.objects.push_back(make_truck(truck));
+  Scene scene = pallet_and_truck();
   const RayCaster caster(scene);
   std::mt19937_64 rng(11);
   std::uniform_real_distribution<double> unit(-1.0, 1.0);
