@@ -262,7 +262,7 @@ bool TruckBedFilter::pair_leaves_the_face(const BedMeasurement& m) {
   const double yaw = x_(2);
   // A point's depth from the line and its 1-sigma from the estimate's covariance.
   const auto judge = [&](const geometry::Point2& p, bool& on, bool& deep) {
-    const Eigen::RowVector3d j(0.0, -1.0, -std::sin(yaw) * p.x_m + std::cos(yaw) * p.y_m);
+    const Eigen::RowVector3d j(0.0, -1.0, along_edge(yaw, p));
     const double sigma = std::sqrt(std::max((j * p_ * j.transpose())(0, 0), 0.0));
     const double d = depth_of(p);
     on = std::abs(d) <= config_.on_face_m + 3.0 * sigma;
@@ -290,17 +290,24 @@ bool TruckBedFilter::pair_leaves_the_face(const BedMeasurement& m) {
   return past(ends_[0], 1.0, m.left, left_on) || past(ends_[1], -1.0, m.right, right_on);
 }
 
+void TruckBedFilter::note_past_corner(BedSide side, double yaw, const geometry::Point2& on_face,
+                                      const geometry::Point2& beyond) {
+  const bool left = side == BedSide::kLeft;
+  BedEnd& e = ends_[left ? 0 : 1];
+  const double outward = left ? 1.0 : -1.0;
+  note_inside(e, yaw, outward, on_face, config_.corner_tolerance_m);
+  note_beyond(e, yaw, outward, beyond, config_.corner_tolerance_m);
+}
+
 void TruckBedFilter::note_guard_refusal(const BedMeasurement& m, double pair_yaw) {
   const std::int32_t turn = geometry::wrap_angle(pair_yaw - x_(2)) > 0.0 ? 1 : -1;
   guard_run_ = (guard_run_ * turn > 0) ? guard_run_ + turn : turn;
   if (static_cast<std::uint32_t>(std::abs(guard_run_)) < config_.suspect_after_refusals) return;
   const double yaw = x_(2);
   if (turn > 0) {  // the right plane past the right corner
-    note_inside(ends_[1], yaw, -1.0, m.left, config_.corner_tolerance_m);
-    note_beyond(ends_[1], yaw, -1.0, m.right, config_.corner_tolerance_m);
+    note_past_corner(BedSide::kRight, yaw, m.left, m.right);
   } else {
-    note_inside(ends_[0], yaw, 1.0, m.right, config_.corner_tolerance_m);
-    note_beyond(ends_[0], yaw, 1.0, m.left, config_.corner_tolerance_m);
+    note_past_corner(BedSide::kLeft, yaw, m.right, m.left);
   }
 }
 
@@ -335,13 +342,10 @@ void TruckBedFilter::note_side_hit(const BedMeasurement& m, const TraceLine& lin
   const double c = std::cos(line.yaw), s = std::sin(line.yaw);
   const double left = c * m.left.x_m + s * m.left.y_m - line.rho;
   const double right = c * m.right.x_m + s * m.right.y_m - line.rho;
-  const double tol = config_.corner_tolerance_m;
   if (std::abs(left) <= config_.on_face_m && right > config_.off_face_m) {
-    note_inside(ends_[1], line.yaw, -1.0, m.left, tol);
-    note_beyond(ends_[1], line.yaw, -1.0, m.right, tol);
+    note_past_corner(BedSide::kRight, line.yaw, m.left, m.right);
   } else if (std::abs(right) <= config_.on_face_m && left > config_.off_face_m) {
-    note_inside(ends_[0], line.yaw, 1.0, m.right, tol);
-    note_beyond(ends_[0], line.yaw, 1.0, m.left, tol);
+    note_past_corner(BedSide::kLeft, line.yaw, m.right, m.left);
   }
 }
 

@@ -200,6 +200,9 @@ class TruckBedFilter {
   // A pair one of whose planes is past a corner (see TruckBedFilterConfig::off_face_m), noted.
   [[nodiscard]] bool pair_leaves_the_face(const BedMeasurement& m);
   void note_on_face(const geometry::Point2& p);
+  // One plane saw the rear face at `on_face`, the other, past the corner of that side, `beyond`.
+  void note_past_corner(BedSide side, double yaw, const geometry::Point2& on_face,
+                        const geometry::Point2& beyond);
   // A pair the heading guard refused: a run of them turned the same way names a corner.
   void note_guard_refusal(const BedMeasurement& m, double pair_yaw);
 
